@@ -1,0 +1,69 @@
+"""Simulation time is an integer count of nanoseconds; floats only at the edges.
+
+Integer time makes multi-rate stepping exact: 1 ms and 34.483 ms (29 Hz) coexist on one timeline
+without rounding drift, and two processes agree bit for bit on every instant.
+"""
+
+from __future__ import annotations
+
+import re
+
+NS_PER_S = 1_000_000_000
+
+_UNIT_NS = {
+    "ns": 1,
+    "us": 1_000,
+    "µs": 1_000,
+    "ms": 1_000_000,
+    "s": NS_PER_S,
+    "min": 60 * NS_PER_S,
+    "h": 3600 * NS_PER_S,
+}
+_DURATION = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([a-zµ]*)\s*$")
+
+
+def to_ns(seconds: float) -> int:
+    """Seconds (float) -> nanoseconds (int), rounded to the nearest nanosecond."""
+    return int(round(seconds * NS_PER_S))
+
+
+def to_s(ns: int) -> float:
+    """Nanoseconds (int) -> seconds (float)."""
+    return ns / NS_PER_S
+
+
+def parse_duration(value: object) -> int:
+    """Parse a duration: a number (seconds) or a string with a unit ('1 ms', '34.483 ms').
+
+    Returns nanoseconds. Raises ValueError naming what was expected.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"expected a duration such as '1 ms' or 0.5 (seconds), got {value!r}")
+    if isinstance(value, int | float):
+        return to_ns(float(value))
+    if isinstance(value, str):
+        m = _DURATION.match(value)
+        if m:
+            number, unit = m.groups()
+            unit = unit or "s"
+            if unit in _UNIT_NS:
+                # Decimal arithmetic on the text avoids float rounding for '34.483 ms'.
+                return _exact_ns(number, _UNIT_NS[unit])
+            raise ValueError(
+                f"unknown time unit {unit!r} in {value!r}; expected one of {', '.join(_UNIT_NS)}"
+            )
+    raise ValueError(f"expected a duration such as '1 ms' or 0.5 (seconds), got {value!r}")
+
+
+def _exact_ns(number: str, scale: int) -> int:
+    from decimal import Decimal
+
+    return int((Decimal(number) * scale).to_integral_value())
+
+
+def format_ns(ns: int) -> str:
+    """Human-readable duration, e.g. 34483000 -> '34.483 ms'."""
+    for unit, scale in (("s", NS_PER_S), ("ms", 1_000_000), ("us", 1_000)):
+        if abs(ns) >= scale:
+            return f"{ns / scale:g} {unit}"
+    return f"{ns} ns"
