@@ -1,0 +1,41 @@
+"""Name -> factory of every exportable step function (`cosim export NAME`).
+
+Factories are imported lazily, so a missing optional piece does not break the others.
+Each factory takes keyword overrides of its defaults and returns a StepFunction.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+
+from controllers.spec import StepFunction
+
+_FACTORIES: dict[str, tuple[str, str]] = {
+    "smc": ("controllers.smc", "make_serial_smc"),
+    "akf": ("controllers.akf", "make_akf"),
+}
+
+
+def names() -> list[str]:
+    """All registered names (whether or not their module imports here)."""
+    return sorted(_FACTORIES)
+
+
+def factory(name: str) -> Callable[..., StepFunction]:
+    """The factory of `name`; KeyError lists the known names."""
+    if name not in _FACTORIES:
+        raise KeyError(f"unknown controller {name!r}; known: {', '.join(names())}")
+    module, attr = _FACTORIES[name]
+    return getattr(importlib.import_module(module), attr)
+
+
+def available() -> dict[str, Callable[..., StepFunction]]:
+    """Factories whose modules import (for tests that cover every controller)."""
+    out = {}
+    for name in names():
+        try:
+            out[name] = factory(name)
+        except (ImportError, AttributeError):
+            continue
+    return out
