@@ -1,0 +1,157 @@
+"""Error indexes of a recorded run: MAE, RMSE, RMS and friends per component over a window.
+
+These are the indexes of the thesis' tables (Tables 4.1-4.3, 5.1-5.3, 6.1-6.2): for a tracking
+error e_k = signal_k - minus_k over the N samples of a window,
+
+    MAE  = (1/N) sum |e_k|            RMSE = sqrt((1/N) sum e_k^2)
+
+and RMS (the same formula) for control signals such as torques. Samples are the recorded rows,
+so a uniformly recorded run gives the time average; the window excludes the transient when the
+thesis reports "after convergence" (Table 5.1).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cosim.recording import Recording, difference
+
+STATS: dict[str, Callable[[np.ndarray], float]] = {
+    "mae": lambda e: float(np.mean(np.abs(e))),
+    "rmse": lambda e: float(np.sqrt(np.mean(e * e))),
+    "rms": lambda e: float(np.sqrt(np.mean(e * e))),
+    "max_abs": lambda e: float(np.max(np.abs(e))),
+    "mean": lambda e: float(np.mean(e)),
+    "std": lambda e: float(np.std(e)),  # population std (ddof=0), consistent with RMS
+}
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """One metric: statistics of `signal` (or `signal - minus`) per component over a window."""
+
+    name: str  # key in metrics.json, e.g. "joint_tracking"
+    signal: str  # "unit.port"
+    minus: str | None = None  # metric of signal - minus (e.g. ref.q_d - robot.q)
+    start: float = 0.0  # window start in seconds (inclusive)
+    stop: float | None = None  # window stop in seconds (inclusive); None = to the end
+    stats: tuple[str, ...] = ("mae", "rmse")  # any of STATS
+    scale: float = 1.0  # multiply before reporting (1e3: m -> mm, rad -> 1e-3 rad)
+    unit: str = ""  # label of the scaled unit, e.g. "1e-3 rad", "mm"
+    labels: tuple[str, ...] = ()  # per reported component ("Joint 1", ...); default "1".."n"
+    wrap_angles: tuple[int, ...] = ()  # 0-based components wrapped to [-pi, pi) after subtraction
+    components: tuple[int, ...] = ()  # 0-based components to report; () = all
+    scales: tuple[float, ...] = ()  # per reported component, overrides `scale` (pose: mm, mrad)
+    units: tuple[str, ...] = ()  # per reported component, overrides `unit`
+
+
+def wrap_to_pi(values: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi): an error of 2 pi - 0.1 rad is -0.1 rad."""
+    return (values + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def error_signal(
+    rec: Recording, signal: str, minus: str | None = None, wrap_angles: Sequence[int] = ()
+) -> np.ndarray:
+    """signal (or signal - minus) as (n, size), with the given components wrapped to [-pi, pi)."""
+    values = difference(rec, signal, minus) if minus else rec.signal(signal).copy()
+    size = values.shape[1]
+    for i in wrap_angles:
+        if not 0 <= i < size:
+            raise ValueError(f"wrap_angles index {i} out of range for {signal!r} (size {size})")
+        values[:, i] = wrap_to_pi(values[:, i])
+    return values
+
+
+def _components(spec: MetricSpec, size: int) -> list[int]:
+    chosen = list(spec.components) or list(range(size))
+    for i in chosen:
+        if not 0 <= i < size:
+            raise ValueError(f"metric {spec.name!r}: component {i} out of range (size {size})")
+    return chosen
+
+
+def _per_component(spec: MetricSpec, field: str, values: tuple, n: int) -> list:
+    if values and len(values) != n:
+        raise ValueError(f"metric {spec.name!r}: {len(values)} {field}, expected {n}")
+    return list(values)
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def compute_metric(rec: Recording, spec: MetricSpec) -> dict:
+    """One metric as a JSON-ready dict (see compute_metrics). Raises ValueError on bad specs."""
+    unknown = [s for s in spec.stats if s not in STATS]
+    if unknown or not spec.stats:
+        raise ValueError(f"metric {spec.name!r}: unknown stats {unknown} (known: {list(STATS)})")
+    window = rec.window(spec.start, spec.stop)
+    if len(window) == 0:
+        raise ValueError(
+            f"metric {spec.name!r}: no samples in window [{spec.start}, {spec.stop}] s "
+            f"(recording covers [{_span(rec)}] s)"
+        )
+    values = error_signal(window, spec.signal, spec.minus, spec.wrap_angles)
+    chosen = _components(spec, values.shape[1])
+    n = len(chosen)
+    labels = _per_component(spec, "labels", spec.labels, n) or [str(i + 1) for i in chosen]
+    scales = _per_component(spec, "scales", spec.scales, n) or [spec.scale] * n
+    units = _per_component(spec, "units", spec.units, n) or [spec.unit] * n
+    if len(set(labels)) != n:
+        raise ValueError(f"metric {spec.name!r}: labels must be distinct, got {labels}")
+    components = {}
+    for label, i, scale in zip(labels, chosen, scales, strict=True):
+        e = values[:, i] * scale
+        components[label] = {s: _finite(STATS[s](e)) for s in spec.stats}
+    return {
+        "signal": spec.signal,
+        "minus": spec.minus,
+        "window": [spec.start, float(window.time[-1])],
+        "unit": units[0] if len(set(units)) == 1 else "",  # "" = mixed, see "units"
+        "units": dict(zip(labels, units, strict=True)),
+        "samples": len(window),
+        "stats": list(spec.stats),
+        "components": components,
+    }
+
+
+def compute_metrics(rec: Recording, specs: Sequence[MetricSpec]) -> dict:
+    """Metrics of a run, JSON-ready and in spec order::
+
+    {name: {"signal", "minus", "window": [start, time of the last sample used], "unit",
+            "units": {label: unit}, "samples": n, "stats": [...],
+            "components": {label: {stat: value}}}}
+
+    Values are in the scaled unit; a non-finite value (a diverged run) is None (JSON null).
+    """
+    names = [s.name for s in specs]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ValueError(f"metric names must be distinct, repeated: {duplicates}")
+    return {spec.name: compute_metric(rec, spec) for spec in specs}
+
+
+def _span(rec: Recording) -> str:
+    if len(rec) == 0:
+        return "empty"
+    return f"{rec.time[0]:g}, {rec.time[-1]:g}"
+
+
+def write_metrics(folder: str | Path, metrics: dict, title: str) -> tuple[Path, Path]:
+    """Write metrics.json (full precision) and metrics.md (tables) into `folder`."""
+    from cosim.report import metrics_markdown
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    json_path = folder / "metrics.json"
+    md_path = folder / "metrics.md"
+    json_path.write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    md_path.write_text(metrics_markdown(metrics, title), encoding="utf-8")
+    return json_path, md_path

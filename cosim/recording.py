@@ -1,0 +1,183 @@
+"""A recorded run in memory, and the CSV time series a results folder holds.
+
+The CSV layout is the FMI cross-check style the recorder writes: a header
+``time,<unit>.<port>[1],...,<unit>.<port>[n],...`` (vector ports expanded with 1-based
+indices, scalar ports as ``unit.port``), then one row per recorded instant, time in seconds.
+
+A run that crashed leaves a partial file whose last line may be cut mid-way; the recorder ends
+every complete row with a newline, so an unterminated last line is incomplete and dropped.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+# Recorded instants are integer nanoseconds (cosim.time); two times closer than half a
+# nanosecond are the same instant, so window bounds are compared with this tolerance.
+TIME_TOLERANCE_S = 0.5e-9
+
+_INDEXED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
+
+
+class UnknownSignalError(KeyError, ValueError):
+    """A signal name that is not in the recording (both a KeyError and a ValueError)."""
+
+    def __str__(self) -> str:  # KeyError would quote the whole message
+        return str(self.args[0]) if self.args else ""
+
+
+@dataclass
+class Recording:
+    """Recorded time series: `time` (n,) in seconds and `signals` "unit.port" -> (n, size)."""
+
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+
+    def __post_init__(self) -> None:
+        self.time = np.asarray(self.time, dtype=float).reshape(-1)
+        n = self.time.size
+        checked: dict[str, np.ndarray] = {}
+        for name, values in self.signals.items():
+            array = np.asarray(values, dtype=float)
+            if array.ndim == 1:
+                array = array.reshape(-1, 1)
+            if array.ndim != 2 or array.shape[0] != n:
+                raise ValueError(
+                    f"signal {name!r} has shape {array.shape}, expected ({n}, size) "
+                    "to match the time vector"
+                )
+            checked[name] = array
+        self.signals = checked
+
+    def __len__(self) -> int:
+        return int(self.time.size)
+
+    @property
+    def names(self) -> list[str]:
+        """Signal names in recording order."""
+        return list(self.signals)
+
+    def signal(self, name: str) -> np.ndarray:
+        """The (n, size) array of one signal; unknown names list the known ones."""
+        try:
+            return self.signals[name]
+        except KeyError:
+            known = ", ".join(self.signals) or "none"
+            raise UnknownSignalError(f"unknown signal {name!r} (known: {known})") from None
+
+    def window(self, start: float, stop: float | None = None) -> Recording:
+        """The rows with start <= t <= stop (stop None: to the end), bounds inclusive."""
+        mask = self.time >= start - TIME_TOLERANCE_S
+        if stop is not None:
+            mask &= self.time <= stop + TIME_TOLERANCE_S
+        return Recording(self.time[mask], {k: v[mask] for k, v in self.signals.items()})
+
+    def evaluate(self, expression: str) -> np.ndarray:
+        """A signal ``"unit.port"`` or a difference ``"unit.port - unit.port"`` as (n, size)."""
+        left, sep, right = expression.partition(" - ")
+        if not sep:
+            return self.signal(expression.strip())
+        return difference(self, left.strip(), right.strip())
+
+
+def difference(rec: Recording, signal: str, minus: str) -> np.ndarray:
+    """signal - minus, both of the same size (ValueError otherwise)."""
+    a, b = rec.signal(signal), rec.signal(minus)
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(
+            f"size mismatch: {signal!r} has {a.shape[1]} components, {minus!r} has {b.shape[1]}"
+        )
+    return a - b
+
+
+def column_names(name: str, size: int) -> list[str]:
+    """CSV columns of a port: ("robot.q", 6) -> robot.q[1]..robot.q[6]; size 1 -> [name]."""
+    if size < 1:
+        raise ValueError(f"port {name!r}: size must be >= 1, got {size}")
+    if size == 1:
+        return [name]
+    return [f"{name}[{i}]" for i in range(1, size + 1)]
+
+
+def parse_header(columns: list[str]) -> list[tuple[str, int]]:
+    """Header columns after ``time`` -> [(signal name, size)], checking indices run 1..n."""
+    groups: list[tuple[str, int]] = []
+    seen: set[str] = set()
+    i = 0
+    while i < len(columns):
+        match = _INDEXED.match(columns[i])
+        if match is None:
+            base, size = columns[i], 1
+        else:
+            base = match["base"]
+            size = 0
+            while i + size < len(columns) and columns[i + size] == f"{base}[{size + 1}]":
+                size += 1
+            if size == 0:
+                raise ValueError(f"column {columns[i]!r}: vector indices must start at [1]")
+        if not base or base in seen:
+            raise ValueError(f"column {columns[i]!r}: empty or repeated signal name")
+        seen.add(base)
+        groups.append((base, size))
+        i += size
+    return groups
+
+
+def read_csv(path: str | Path) -> Recording:
+    """Read a recorded time series; an incomplete (unterminated) last line is dropped.
+
+    Raises ValueError if the header does not start with ``time``, if its columns are malformed,
+    or if a complete row has the wrong number of fields or a field that is not a number.
+    """
+    text = Path(path).read_text(encoding="utf-8")
+    lines = text.split("\n")
+    # The final element is "" for a newline-terminated file, or the cut-off last row.
+    lines = lines[:-1]
+    if not lines:
+        raise ValueError(f"{path}: no complete header line")
+    header = next(csv.reader(io.StringIO(lines[0])))
+    header = [h.strip() for h in header]
+    if not header or header[0] != "time":
+        raise ValueError(f"{path}: first column must be 'time', got {header[:1]}")
+    groups = parse_header(header[1:])
+    rows = [line for line in lines[1:] if line.strip()]
+    data = _parse_rows(path, rows, len(header))
+    signals: dict[str, np.ndarray] = {}
+    col = 1
+    for name, size in groups:
+        signals[name] = data[:, col : col + size]
+        col += size
+    return Recording(data[:, 0].copy(), signals)
+
+
+def _parse_rows(path: str | Path, rows: list[str], width: int) -> np.ndarray:
+    data = np.empty((len(rows), width))
+    for k, line in enumerate(rows):
+        fields = line.split(",")
+        if len(fields) != width:
+            raise ValueError(f"{path}: line {k + 2} has {len(fields)} fields, expected {width}")
+        try:
+            data[k] = [float(f) for f in fields]
+        except ValueError as exc:
+            raise ValueError(f"{path}: line {k + 2}: {exc}") from None
+    return data
+
+
+def write_csv(rec: Recording, path: str | Path) -> Path:
+    """Write a recording in the same layout (``%.17g``: floats round-trip exactly)."""
+    path = Path(path)
+    header = ["time"]
+    for name, values in rec.signals.items():
+        header += column_names(name, values.shape[1])
+    table = np.column_stack([rec.time, *rec.signals.values()]) if len(rec) else None
+    with path.open("w", encoding="utf-8", newline="") as f:
+        f.write(",".join(header) + "\n")
+        if table is not None:
+            np.savetxt(f, table, fmt="%.17g", delimiter=",")
+    return path
