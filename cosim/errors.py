@@ -1,10 +1,10 @@
 """One exception tree for the whole toolkit, so callers can catch at the depth they need.
 
-    CosimError                 anything the toolkit raises on purpose
-    +-- ScenarioError          a scenario file is wrong; lists every problem with its key path
-    +-- UnitError              a unit failed while running; names the unit, the time and the cause
-    +-- BuildError             an FMU (or its C code) could not be generated, compiled or packed
-    +-- LinkError              a link between partitions failed (lost peer, timeout)
+CosimError                 anything the toolkit raises on purpose
++-- ScenarioError          a scenario file is wrong; lists every problem with its key path
++-- UnitError              a unit failed while running; names the unit, the time and the cause
++-- BuildError             an FMU (or its C code) could not be generated, compiled or packed
++-- LinkError              a link between partitions failed (lost peer, timeout)
 """
 
 from __future__ import annotations

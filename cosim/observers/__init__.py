@@ -1,1 +1,1 @@
-"""cosim/observers"""
+"""Observers read the system at instants (libcosim's `observer`): recording, progress."""

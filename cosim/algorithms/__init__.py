@@ -1,0 +1,1 @@
+"""How units are ordered and stepped (libcosim's `algorithm`)."""

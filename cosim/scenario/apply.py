@@ -1,0 +1,197 @@
+"""Turn a checked Scenario into wiring: units, connections, recording, metrics and plots.
+
+Every problem (unknown kind/unit/port/parameter, size mismatch, loop without delay, missing FMU,
+unrecorded metric signal) is collected with its key path; one ScenarioError lists them all.
+Nothing is instantiated or run here: units are constructed and described only.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.algorithms.ordering import AlgebraicLoopError, step_order
+from cosim.errors import ScenarioError
+from cosim.scenario.loader import load_scenario
+from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
+from cosim.scenario.strict import Problems
+from cosim.system import Connection, SystemStructure, check_connection
+from cosim.units.kinds import KindError, build_unit
+
+
+@dataclass
+class Plan:
+    """Everything a run needs, resolved and checked."""
+
+    scenario: Scenario
+    file: Path
+    data: dict  # the merged scenario mapping (for the manifest)
+    system: SystemStructure
+    record: list[tuple[str, str]] = field(default_factory=list)
+    record_period_ns: int = 0
+
+
+def plan_scenario(path: str | Path) -> Plan:
+    """Load, check and wire a scenario file; raise ScenarioError with every problem found."""
+    path = Path(path)
+    scenario, data, problems = load_scenario(path)
+    system = SystemStructure()
+    if problems:  # schema problems first: wiring a half-parsed file would only add noise
+        raise ScenarioError(problems)
+    _check_time(scenario, problems)
+    for name, cfg in scenario.units.items():
+        _add_unit(system, name, cfg, scenario, path.parent, problems)
+    for i, item in enumerate(scenario.connections):
+        _connect(system, item, f"connections[{i}]", problems)
+    try:
+        step_order(system)
+    except AlgebraicLoopError as e:
+        problems.add("connections", str(e))
+    plan = Plan(scenario, path, data, system)
+    plan.record_period_ns = scenario.record.period or scenario.time.step
+    plan.record = _record_signals(scenario, system, problems)
+    if problems:
+        raise ScenarioError(problems)
+    return plan
+
+
+def _check_time(s: Scenario, problems: Problems) -> None:
+    if s.time.stop <= s.time.start:
+        problems.add("time.stop", "must be after time.start")
+    if s.time.step <= 0:
+        problems.add("time.step", "must be > 0")
+    if s.record.period is not None and s.record.period <= 0:
+        problems.add("record.period", "must be > 0")
+    if not s.units:
+        problems.add("units", "a scenario needs at least one unit")
+
+
+def _add_unit(
+    system: SystemStructure, name: str, cfg: UnitConfig, s: Scenario, base: Path, problems
+) -> None:
+    where = f"units.{name}"
+    if not name.isidentifier():
+        problems.add(where, "unit names must be identifiers (letters, digits, _)")
+        return
+    try:
+        unit = build_unit(name, cfg, base)
+        desc = unit.describe()
+    except KindError as e:
+        problems.add(f"{where}.{e.key}", str(e))
+        return
+    except ImportError as e:
+        problems.add(f"{where}.kind", f"kind {cfg.kind!r} is not available here: {e}")
+        return
+    except (ValueError, TypeError, OSError) as e:
+        problems.add(f"{where}.options", str(e))
+        return
+    period = cfg.period if cfg.period is not None else s.time.step
+    if period <= 0:
+        problems.add(f"{where}.period", "must be > 0")
+        return
+    params = _values(cfg.parameters, desc.parameters, f"{where}.parameters", "parameter", problems)
+    inputs = _values(cfg.inputs, desc.inputs, f"{where}.inputs", "input", problems)
+    if any(p.name == "seed" for p in desc.parameters) and "seed" not in params:
+        params["seed"] = np.array([float(derived_seed(s.seed, name))])
+    system.add(unit, period, parameters=params, initial_inputs=inputs)
+
+
+def derived_seed(seed: int, unit: str) -> int:
+    """A unit's seed from the scenario seed and its name: stable across runs and processes."""
+    return zlib.crc32(f"{seed}:{unit}".encode()) & 0x7FFFFFFF
+
+
+def _values(given: dict, ports, where: str, what: str, problems: Problems) -> dict:
+    out = {}
+    by_name = {p.name: p for p in ports}
+    for key, value in given.items():
+        port = by_name.get(key)
+        if port is None:
+            known = ", ".join(by_name) or "none"
+            problems.add(f"{where}.{key}", f"unknown {what} {key!r}; known: {known}")
+            continue
+        if len(value) not in (1, port.size):
+            problems.add(f"{where}.{key}", f"expected 1 or {port.size} values, got {len(value)}")
+            continue
+        out[key] = np.broadcast_to(np.asarray(value, float), (port.size,)).copy()
+    return out
+
+
+def parse_endpoint(text: str) -> tuple[str, str]:
+    """'unit.port' -> ('unit', 'port'); ValueError if it is not of that shape."""
+    unit, dot, port = text.strip().partition(".")
+    if not dot or not unit or not port:
+        raise ValueError(f"expected 'unit.port', got {text!r}")
+    return unit, port
+
+
+def _connect(system: SystemStructure, item, where: str, problems: Problems) -> None:
+    if isinstance(item, str):
+        src_text, arrow, dst_text = item.partition("->")
+        if not arrow:
+            problems.add(where, f"expected 'unit.port -> unit.port', got {item!r}")
+            return
+        item = ConnectionConfig(src=src_text, dst=dst_text)
+    try:
+        src, sp = parse_endpoint(item.src)
+        dst, dp = parse_endpoint(item.dst)
+    except ValueError as e:
+        problems.add(where, str(e))
+        return
+    conn = Connection(src, sp, dst, dp, item.delay)
+    found = check_connection(system, conn)
+    for message in found:
+        problems.add(where, message)
+    if not found:
+        if any(c.dst == dst and c.dst_port == dp for c in system.connections):
+            problems.add(where, f"input {dst}.{dp} is already connected")
+            return
+        system.connections.append(conn)
+
+
+def _record_signals(s: Scenario, system: SystemStructure, problems: Problems) -> list:
+    if s.record.signals is None:
+        chosen = [(u, p.name) for u, e in system.units.items() for p in e.description.outputs]
+    else:
+        chosen = []
+        for i, text in enumerate(s.record.signals):
+            ref = _signal(system, text, f"record.signals[{i}]", problems)
+            if ref and ref not in chosen:
+                chosen.append(ref)
+    needed: list[tuple[str, str]] = []
+    for name, m in s.metrics.items():
+        for key, text in (("signal", m.signal), ("minus", m.minus)):
+            if text:
+                ref = _signal(system, text, f"metrics.{name}.{key}", problems)
+                needed += [ref] if ref else []
+        if len(m.window) not in (0, 1, 2):
+            problems.add(f"metrics.{name}.window", "expected [start] or [start, stop]")
+    for name, p in s.plots.items():
+        if not p.signals:
+            problems.add(f"plots.{name}.signals", "a plot needs at least one signal")
+        for i, text in enumerate(p.signals):
+            for part in text.split(" - "):
+                ref = _signal(system, part, f"plots.{name}.signals[{i}]", problems)
+                needed += [ref] if ref else []
+    return chosen + [r for r in dict.fromkeys(needed) if r not in chosen]
+
+
+def _signal(system: SystemStructure, text: str, where: str, problems: Problems):
+    try:
+        unit, port = parse_endpoint(text)
+    except ValueError as e:
+        problems.add(where, str(e))
+        return None
+    entry = system.units.get(unit)
+    if entry is None:
+        problems.add(where, f"unknown unit {unit!r} (known: {', '.join(system.units)})")
+        return None
+    try:
+        entry.description.output(port)
+    except KeyError as e:
+        problems.add(where, f"unit {unit!r}: {e.args[0]}")
+        return None
+    return (unit, port)

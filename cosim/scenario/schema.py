@@ -1,0 +1,88 @@
+"""The scenario schema: one dataclass per section, a comment on every field.
+
+Loading is strict (cosim.scenario.strict): unknown keys, wrong types and bad durations are
+errors naming the file and the key path. Types used here that the loader understands:
+str, int, float, bool, Duration (number = seconds, or '1 ms'), Value (number or list of
+numbers), list[...], dict[str, ...], Optional, Literal and nested dataclasses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, NewType
+
+Duration = NewType("Duration", int)  # nanoseconds; YAML: 0.5 (s) or "34.483 ms"
+Value = NewType("Value", tuple)  # a number or a list of numbers -> tuple[float, ...]
+
+
+@dataclass
+class TimeConfig:
+    start: Duration = Duration(0)  # simulation start time
+    stop: Duration = Duration(1_000_000_000)  # simulation stop time
+    step: Duration = Duration(1_000_000)  # base step: the default period of every unit
+
+
+@dataclass
+class UnitConfig:
+    kind: str = ""  # what runs it: controller, fmu, serial_robot, sinusoid, fourier, ...
+    period: Duration | None = None  # step period; default time.step
+    controller: str | None = None  # kind controller: registry name (`cosim list`)
+    fmi: Literal[2, 3] = 2  # kind controller: FMI version of the exported FMU
+    path: str | None = None  # kind fmu: path of the .fmu (relative to the scenario file)
+    build: dict[str, Any] = field(default_factory=dict)  # build-time options of a controller
+    options: dict[str, Any] = field(default_factory=dict)  # constructor options of the unit
+    parameters: dict[str, Value] = field(default_factory=dict)  # parameter values
+    inputs: dict[str, Value] = field(default_factory=dict)  # held values of unconnected inputs
+    feedthrough: bool | None = None  # kind fmu: override the output timing (see cosim.unit)
+
+
+@dataclass
+class ConnectionConfig:
+    src: str = ""  # "unit.port" (an output)
+    dst: str = ""  # "unit.port" (an input)
+    delay: bool = False  # read the value from before the instant (breaks a loop on purpose)
+
+
+@dataclass
+class RecordConfig:
+    period: Duration | None = None  # recording period; default time.step
+    signals: list[str] | None = None  # "unit.port" outputs; default every output of every unit
+
+
+@dataclass
+class MetricConfig:
+    signal: str = ""  # "unit.port"
+    minus: str | None = None  # optional "unit.port": the metric is of signal - minus
+    window: list[Duration] = field(default_factory=list)  # [start] or [start, stop]
+    stats: list[Literal["mae", "rmse", "rms", "max_abs", "mean", "std"]] = field(
+        default_factory=lambda: ["mae", "rmse"]
+    )
+    scale: float = 1.0  # multiply before reporting (1000: m -> mm, rad -> 1e-3 rad)
+    unit: str = ""  # label of the scaled unit
+    labels: list[str] = field(default_factory=list)  # per component, e.g. Joint 1 ... Joint 6
+    wrap_angles: list[int] = field(default_factory=list)  # 0-based components to wrap to +-pi
+
+
+@dataclass
+class PlotConfig:
+    signals: list[str] = field(default_factory=list)  # "unit.port" or "unit.port - unit.port"
+    title: str = ""
+    ylabel: str = ""
+    window: list[Duration] = field(default_factory=list)  # [start] or [start, stop]
+    scale: float = 1.0
+    labels: list[str] = field(default_factory=list)  # per component subplot titles
+    legend: list[str] = field(default_factory=list)  # per signal
+
+
+@dataclass
+class Scenario:
+    name: str = ""  # results go to results/<name>/
+    description: str = ""
+    extends: str | None = None  # another scenario file this one overrides (deep merge)
+    seed: int = 0  # base seed; units with a `seed` parameter derive theirs from it
+    time: TimeConfig = field(default_factory=TimeConfig)
+    units: dict[str, UnitConfig] = field(default_factory=dict)
+    connections: list[str | ConnectionConfig] = field(default_factory=list)  # "a.y -> b.u"
+    record: RecordConfig = field(default_factory=RecordConfig)
+    metrics: dict[str, MetricConfig] = field(default_factory=dict)
+    plots: dict[str, PlotConfig] = field(default_factory=dict)

@@ -1,0 +1,157 @@
+"""Reference signal sources: sinusoid, finite Fourier series (eq. 5.47), CSV table, constant.
+
+Each outputs the value `y` and, where defined, its first and second time derivatives `y_dot`,
+`y_ddot` (analytic), because the controllers need q_d, q_d_dot, q_d_ddot. Outputs at t depend
+only on t: feedthrough units without inputs (they step first at every instant).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from cosim.unit import Port, UnitDescription
+from cosim.units.builtin import BuiltinUnit
+
+
+def _signal_ports(size: int, unit: str) -> tuple[Port, ...]:
+    rate = f"{unit}/s" if unit else "1/s"
+    acc = f"{unit}/s2" if unit else "1/s2"
+    return (
+        Port("y", size, unit, "value"),
+        Port("y_dot", size, rate, "first time derivative"),
+        Port("y_ddot", size, acc, "second time derivative"),
+    )
+
+
+class Sinusoid(BuiltinUnit):
+    """y = offset + amplitude * sin(omega * t + phase), per component."""
+
+    def __init__(self, name: str, size: int = 1, unit: str = ""):
+        super().__init__(name)
+        self.size, self.unit = int(size), unit
+
+    def describe(self) -> UnitDescription:
+        n = self.size
+        return UnitDescription(
+            outputs=_signal_ports(n, self.unit),
+            parameters=(
+                Port("amplitude", n, self.unit, "amplitude", (1.0,)),
+                Port("omega", n, "rad/s", "angular frequency", (1.0,)),
+                Port("phase", n, "rad", "phase at t = 0", (0.0,)),
+                Port("offset", n, self.unit, "constant offset", (0.0,)),
+            ),
+            feedthrough=True,
+            kind="sinusoid",
+        )
+
+    def compute(self, t: float) -> dict[str, np.ndarray]:
+        a, w = self.params["amplitude"], self.params["omega"]
+        arg = w * t + self.params["phase"]
+        s, c = np.sin(arg), np.cos(arg)
+        return {"y": self.params["offset"] + a * s, "y_dot": a * w * c, "y_ddot": -a * w * w * s}
+
+
+class FourierSeries(BuiltinUnit):
+    """Finite Fourier series of eq. 5.47, per component i:
+
+    X_i(t) = sum_{j=1..n} ( sin(w0 j t) / (w0 j) * s_i^j - cos(w0 j t) / (w0 j) * c_i^j ) + X0_i
+
+    `s` and `c` are (size x n) matrices given row by row (component-major) as flat vectors.
+    """
+
+    def __init__(self, name: str, size: int = 6, harmonics: int = 5, unit: str = ""):
+        super().__init__(name)
+        self.size, self.n, self.unit = int(size), int(harmonics), unit
+
+    def describe(self) -> UnitDescription:
+        m = self.size * self.n
+        return UnitDescription(
+            outputs=_signal_ports(self.size, self.unit),
+            parameters=(
+                Port("omega0", 1, "rad/s", "fundamental frequency", (0.1,)),
+                Port("s", m, "", "sine coefficients s_i^j, component-major", (0.0,)),
+                Port("c", m, "", "cosine coefficients c_i^j, component-major", (0.0,)),
+                Port("x0", self.size, self.unit, "offset X0_i", (0.0,)),
+            ),
+            feedthrough=True,
+            kind="fourier",
+        )
+
+    def configure(self) -> None:
+        self._s = self.params["s"].reshape(self.size, self.n)
+        self._c = self.params["c"].reshape(self.size, self.n)
+        self._wj = self.params["omega0"][0] * np.arange(1, self.n + 1)
+
+    def compute(self, t: float) -> dict[str, np.ndarray]:
+        wj = self._wj
+        sn, cs = np.sin(wj * t), np.cos(wj * t)
+        y = (self._s @ (sn / wj)) - (self._c @ (cs / wj)) + self.params["x0"]
+        yd = self._s @ cs + self._c @ sn
+        ydd = self._s @ (-wj * sn) + self._c @ (wj * cs)
+        return {"y": y, "y_dot": yd, "y_ddot": ydd}
+
+
+class Table(BuiltinUnit):
+    """Piecewise-linear interpolation of a CSV table (first column time in s; held at ends).
+
+    Derivatives are those of the interpolant (y_dot piecewise constant, y_ddot zero)."""
+
+    def __init__(self, name: str, file: str | Path, columns: list[str] | None = None):
+        super().__init__(name)
+        self.file = Path(file)
+        self.t, self.data, self.columns = read_table(self.file, columns)
+
+    def describe(self) -> UnitDescription:
+        n = self.data.shape[1]
+        return UnitDescription(outputs=_signal_ports(n, ""), feedthrough=True, kind="table")
+
+    def compute(self, t: float) -> dict[str, np.ndarray]:
+        k = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2))
+        t0, t1 = self.t[k], self.t[k + 1]
+        slope = (self.data[k + 1] - self.data[k]) / (t1 - t0)
+        if t <= self.t[0] or t >= self.t[-1]:
+            y = self.data[0] if t <= self.t[0] else self.data[-1]
+            return {"y": y.copy(), "y_dot": np.zeros_like(y), "y_ddot": np.zeros_like(y)}
+        y = self.data[k] + slope * (t - t0)
+        return {"y": y, "y_dot": slope, "y_ddot": np.zeros_like(y)}
+
+
+def read_table(path: Path, columns: list[str] | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Read a CSV table with a header; ValueError names the file and what is wrong."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if len(rows) < 3:
+        raise ValueError(f"{path}: a table needs a header and at least two rows")
+    header = [h.strip() for h in rows[0]]
+    chosen = columns or header[1:]
+    missing = [c for c in chosen if c not in header[1:]]
+    if missing:
+        raise ValueError(f"{path}: no column(s) {missing}; header is {header}")
+    idx = [header.index(c) for c in chosen]
+    values = np.array([[float(r[0])] + [float(r[i]) for i in idx] for r in rows[1:] if r], float)
+    t = values[:, 0]
+    if np.any(np.diff(t) <= 0):
+        raise ValueError(f"{path}: the time column must increase strictly")
+    return t, values[:, 1:], chosen
+
+
+class Constant(BuiltinUnit):
+    """y = value (a held vector), e.g. a set-point or a zero disturbance."""
+
+    def __init__(self, name: str, size: int = 1, unit: str = ""):
+        super().__init__(name)
+        self.size, self.unit = int(size), unit
+
+    def describe(self) -> UnitDescription:
+        return UnitDescription(
+            outputs=(Port("y", self.size, self.unit, "value"),),
+            parameters=(Port("value", self.size, self.unit, "the constant", (0.0,)),),
+            feedthrough=True,
+            kind="constant",
+        )
+
+    def compute(self, t: float) -> dict[str, np.ndarray]:
+        return {"y": self.params["value"].copy()}
