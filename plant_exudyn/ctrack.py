@@ -1,0 +1,160 @@
+"""The C-Track 780 model: where the dual camera stands, what it sees, and one measured frame.
+
+One frame (one 29 Hz sample): the true body poses place each target's reflectors in the world;
+a reflector counts only if both cameras see it (in front, inside the image, inside the
+measuring volume), it faces both cameras (when the target has normals) and it is not marked
+hidden (the occlusion hook). Pixel noise is added to the projections (eq. 3.1), the points are
+triangulated, and the pose comes from the rigid fit (eqs. 3.2-3.4). Fewer than 3 usable or
+collinear reflectors -> the target's sample is invalid (no pose is produced at all).
+
+Noise comes from the caller's numpy Generator; every frame draws the same amount of noise
+(all reflectors, both cameras) whatever is visible, so the random stream never shifts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant_exudyn.photogrammetry import CameraConfig, DualCamera
+from plant_exudyn.poses import pose_to_transform
+from plant_exudyn.reflectors import COLLINEAR_TOL, ReflectorTarget, fit_rigid, line_spread
+
+
+@dataclass(frozen=True)
+class SensorPlacement:
+    """Pose of the sensor frame F_s in the world, given as a viewpoint (estimates, metres).
+
+    The bar stands ~2.9 m from the middle of the cell, 1 m above it, looking at it; `up` fixes
+    the roll (x_s horizontal, y_s pointing down).
+    """
+
+    position: tuple[float, float, float] = (1.0, -2.8, 1.8)
+    look_at: tuple[float, float, float] = (1.0, 0.0, 0.8)
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+    def transform(self) -> np.ndarray:
+        """^wT_s, the 4x4 pose of F_s in the world frame."""
+        p, q, up = (np.asarray(v, dtype=float) for v in (self.position, self.look_at, self.up))
+        z = q - p
+        if np.linalg.norm(z) < 1e-9:
+            raise ValueError("sensor placement: look_at must differ from position")
+        z /= np.linalg.norm(z)
+        x = np.cross(z, up)
+        if np.linalg.norm(x) < 1e-9:
+            raise ValueError("sensor placement: 'up' must not be parallel to the viewing direction")
+        x /= np.linalg.norm(x)
+        t = np.eye(4)
+        t[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        t[:3, 3] = p
+        return t
+
+
+@dataclass(frozen=True)
+class WorkingVolume:
+    """Axis-aligned world box the robots' targets move in (estimate of the cell, metres)."""
+
+    lower: tuple[float, float, float] = (0.2, -0.7, 0.2)
+    upper: tuple[float, float, float] = (1.8, 0.7, 1.4)
+
+    def grid(self, n: int = 6) -> np.ndarray:
+        axes = [np.linspace(lo, hi, n) for lo, hi in zip(self.lower, self.upper, strict=True)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One target's sample: ^sT_body (4x4) if valid, else None; how many reflectors were used."""
+
+    transform: np.ndarray | None
+    n_used: int
+
+    @property
+    def valid(self) -> bool:
+        return self.transform is not None
+
+
+class CTrackSensor:
+    """Dual camera + placement + reflector targets; `measure` turns true poses into frames.
+
+    Stateless between frames (the caller owns the random generator and any holding of values).
+    Construction rejects a layout whose cameras see none of the working volume.
+    """
+
+    def __init__(
+        self,
+        targets: Sequence[ReflectorTarget],
+        camera: CameraConfig | None = None,
+        placement: SensorPlacement | None = None,
+        working_volume: WorkingVolume | None = None,
+    ):
+        if not targets:
+            raise ValueError("sensor: at least one reflector target is needed")
+        names = [t.name for t in targets]
+        if len(set(names)) != len(names):
+            raise ValueError(f"sensor: duplicate target names in {names}")
+        self.targets = {t.name: t for t in targets}
+        self.camera = DualCamera(camera)
+        self.placement = placement or SensorPlacement()
+        self.world_from_sensor = self.placement.transform()
+        self.sensor_from_world = np.linalg.inv(self.world_from_sensor)
+        self.working_volume = working_volume or WorkingVolume()
+        self.coverage = self._coverage()
+        if self.coverage == 0.0:
+            raise ValueError(
+                f"sensor: the camera layout (position {self.placement.position}, look_at "
+                f"{self.placement.look_at}) sees nothing of the working volume "
+                f"{self.working_volume.lower}..{self.working_volume.upper}: move or aim the bar"
+            )
+
+    def _coverage(self) -> float:
+        """Fraction of a grid over the working volume that both cameras see."""
+        pts = self.to_sensor(self.working_volume.grid())
+        return float(np.mean(np.all(self.camera.seen(pts), axis=0)))
+
+    def to_sensor(self, points_w: np.ndarray) -> np.ndarray:
+        return points_w @ self.sensor_from_world[:3, :3].T + self.sensor_from_world[:3, 3]
+
+    def usable(
+        self, name: str, sensor_from_body: np.ndarray, hidden: np.ndarray | None
+    ) -> np.ndarray:
+        """(n,) mask of reflectors of `name` that both cameras see, face and that are not hidden."""
+        target = self.targets[name]
+        r, p = sensor_from_body[:3, :3], sensor_from_body[:3, 3]
+        pts = target.array @ r.T + p
+        mask = np.all(self.camera.seen(pts), axis=0)
+        normals = target.normal_array
+        if normals is not None:
+            n_s = normals @ r.T
+            to_cam = self.camera.centres[:, None, :] - pts[None, :, :]
+            cos = np.einsum("nk,jnk->jn", n_s, to_cam) / np.linalg.norm(to_cam, axis=2)
+            mask &= np.all(cos >= np.cos(target.max_incidence), axis=0)
+        if hidden is not None:
+            mask &= ~(np.asarray(hidden, dtype=float) > 0.5)
+        return mask
+
+    def measure(
+        self,
+        true_poses: Mapping[str, np.ndarray],
+        rng: np.random.Generator,
+        pixel_noise: float | None = None,
+        hidden: Mapping[str, np.ndarray] | None = None,
+    ) -> dict[str, Frame]:
+        """One frame for every target, from true world poses [x, y, z, alpha, beta, gamma]."""
+        sigma = self.camera.config.pixel_noise if pixel_noise is None else float(pixel_noise)
+        hidden = hidden or {}
+        frames = {}
+        for name, target in self.targets.items():
+            noise = rng.standard_normal((2, target.size, 2)) * sigma
+            t_sb = self.sensor_from_world @ pose_to_transform(np.asarray(true_poses[name], float))
+            used = self.usable(name, t_sb, hidden.get(name))
+            model = target.array[used]
+            if len(model) < 3 or line_spread(model) < COLLINEAR_TOL:
+                frames[name] = Frame(None, int(used.sum()))
+                continue
+            pts = model @ t_sb[:3, :3].T + t_sb[:3, 3]
+            uv = self.camera.project(pts) + noise[:, used, :]
+            frames[name] = Frame(fit_rigid(model, self.camera.triangulate(uv)), len(model))
+        return frames
