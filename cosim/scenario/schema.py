@@ -61,6 +61,9 @@ class MetricConfig:
     unit: str = ""  # label of the scaled unit
     labels: list[str] = field(default_factory=list)  # per component, e.g. Joint 1 ... Joint 6
     wrap_angles: list[int] = field(default_factory=list)  # 0-based components to wrap to +-pi
+    components: list[int] = field(default_factory=list)  # 0-based components; [] = all
+    scales: list[float] = field(default_factory=list)  # per component, overrides scale
+    units: list[str] = field(default_factory=list)  # per component, overrides unit
 
 
 @dataclass
@@ -72,6 +75,8 @@ class PlotConfig:
     scale: float = 1.0
     labels: list[str] = field(default_factory=list)  # per component subplot titles
     legend: list[str] = field(default_factory=list)  # per signal
+    wrap_angles: list[int] = field(default_factory=list)  # 0-based components to wrap to +-pi
+    components: list[int] = field(default_factory=list)  # 0-based components; [] = all
 
 
 @dataclass
