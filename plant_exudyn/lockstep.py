@@ -1,0 +1,201 @@
+"""Advance an Exudyn system in lockstep with a co-simulation master.
+
+A master owns time; an Exudyn plant must follow it step by step: set inputs, integrate exactly
+from t to t + dt, read outputs, repeat. `LockstepSolver` owns one assembled `MainSystem`, its
+`SimulationSettings` and one solver object, and provides that loop plus rollback.
+
+Usage (one plant)::
+
+    mbs.Assemble()
+    stepper = LockstepSolver(mbs, LockstepConfig(solver="RK44"))
+    ...set the first inputs (loads, joint torques)...
+    stepper.initialize(t0_s)          # implicit solvers compute initial accelerations here
+    for each macro step:
+        ...set inputs...
+        stepper.advance(t_end_s, substeps, step_s)
+        ...read mbs.systemData.GetODE2Coordinates()...
+    snapshot = stepper.save_state(); stepper.restore_state(snapshot)
+
+Facts this class encodes (Exudyn 1.13):
+- `SolveSteps` integrates from `solver.it.startTime` to `solver.it.endTime` in steps of
+  `solver.it.maxStepSize` (the last one clipped to endTime); BOTH times must be set before every
+  call, otherwise the time restarts at one step per call.
+- Implicit solvers compute initial accelerations from the loads present at `InitializeSolver`,
+  so the first inputs must be set before `initialize()` or the plant gets a spurious kick.
+- `SolveSteps` continues from `solver.it.currentTime`, so a restore must reset it as well.
+- `GetSystemState` / `SetSystemState` cover coordinates and velocities only; accelerations
+  (the implicit solvers' state) and time are saved and restored separately here. Continuation
+  after a restore is bit exact for explicit RK44; for generalized-alpha with spectral radius
+  < 1 the solver's extra algorithmic state is not saved.
+- File output and solver console output are switched off.
+
+The class raises `LockstepError` when the solver reports failure or when it is used out of
+order; plants wrap it with their own context.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import exudyn as exu
+import numpy as np
+
+EXPLICIT_SOLVERS = {
+    "RK44": exu.DynamicSolverType.RK44,
+    "RK67": exu.DynamicSolverType.RK67,
+    "ExplicitEuler": exu.DynamicSolverType.ExplicitEuler,
+    "ExplicitMidpoint": exu.DynamicSolverType.ExplicitMidpoint,
+}
+IMPLICIT_SOLVERS = {
+    "TrapezoidalIndex2": exu.DynamicSolverType.TrapezoidalIndex2,
+    "GeneralizedAlpha": exu.DynamicSolverType.GeneralizedAlpha,
+}
+
+
+class LockstepError(RuntimeError):
+    """The Exudyn solver failed, or the stepper was used out of order."""
+
+
+@dataclass(frozen=True)
+class LockstepConfig:
+    """Structural solver options (fixed for the life of the stepper)."""
+
+    solver: str = "RK44"  # a key of EXPLICIT_SOLVERS or IMPLICIT_SOLVERS
+    spectral_radius: float = 1.0  # generalized-alpha only; 1.0 = no numerical damping
+    newton_relative_tolerance: float = 1e-10  # implicit solvers only
+    verbose: int = 0
+
+    def __post_init__(self) -> None:
+        if self.solver not in EXPLICIT_SOLVERS and self.solver not in IMPLICIT_SOLVERS:
+            known = ", ".join([*EXPLICIT_SOLVERS, *IMPLICIT_SOLVERS])
+            raise ValueError(f"unknown Exudyn solver {self.solver!r}; known: {known}")
+
+    @property
+    def explicit(self) -> bool:
+        return self.solver in EXPLICIT_SOLVERS
+
+
+class LockstepSolver:
+    """Owns an assembled MainSystem's solver and advances it to master-given end times.
+
+    Lifecycle: construct (after `mbs.Assemble()`) -> set first inputs -> `initialize(t0)` ->
+    repeated `advance(t_end, substeps)` -> optional `save_state`/`restore_state` at any time
+    after `initialize`. The MainSystem stays owned by the caller (it sets inputs and reads
+    outputs directly); this class owns only the solver and the settings.
+    """
+
+    def __init__(self, mbs: exu.MainSystem, config: LockstepConfig | None = None):
+        self.mbs = mbs
+        self.config = config or LockstepConfig()
+        self.settings = _make_settings(self.config)
+        if self.config.explicit:
+            self.solver: Any = exu.MainSolverExplicit()
+        else:
+            self.solver = exu.MainSolverImplicitSecondOrder()
+        self._initialized = False
+        self._time_s = 0.0
+
+    @property
+    def time_s(self) -> float:
+        """The time the system state belongs to (end of the last advance)."""
+        return self._time_s
+
+    def initialize(self, t0_s: float = 0.0) -> None:
+        """Initialise the solver at t0 with the inputs currently set (see module docstring)."""
+        self.settings.timeIntegration.startTime = t0_s
+        self.settings.timeIntegration.endTime = t0_s + 1.0
+        self.settings.timeIntegration.numberOfSteps = 1
+        self.mbs.systemData.SetTime(t0_s, exu.ConfigurationType.Initial)
+        if not self.solver.InitializeSolver(self.mbs, self.settings):
+            raise LockstepError("Exudyn InitializeSolver failed (inconsistent system?)")
+        self._initialized = True
+        self._time_s = t0_s
+
+    def advance(self, t_end_s: float, substeps: int = 1, step_s: float | None = None) -> None:
+        """Integrate from the current time to t_end_s with `substeps` constant steps.
+
+        `step_s` is the exact substep size (default (t_end_s - t) / substeps). Pass it when the
+        master's step is known exactly (to_s(dt_ns) / substeps): then every step has exactly
+        that size, as in one long solve with the same step, so lockstep stepping and a long
+        solve agree bit for bit (explicit solvers; implicit ones restart Newton with a fresh
+        Jacobian at every call and agree to the Newton tolerance). Exudyn's internal clock
+        accumulates t += h; the stepper re-synchronises it to the master's t_end_s at every
+        call.
+        """
+        if not self._initialized:
+            raise LockstepError("advance() called before initialize()")
+        if substeps < 1:
+            raise LockstepError(f"substeps must be >= 1, got {substeps}")
+        if not t_end_s > self._time_s:
+            raise LockstepError(f"end time {t_end_s!r} is not after the current {self._time_s!r}")
+        h = (t_end_s - self._time_s) / substeps if step_s is None else step_s
+        end = self._time_s
+        for _ in range(substeps):  # the same float sums Exudyn's step loop makes
+            end += h
+        it = self.solver.it
+        it.startTime = self._time_s
+        it.currentTime = self._time_s  # SolveSteps continues from currentTime
+        # Exudyn clips a step that would pass endTime to the remainder, which is h plus the
+        # rounding of the sums above; a margin far below its end tolerance (~1e-10 s) keeps
+        # every step exactly h and adds no extra step.
+        it.endTime = end + 4.0 * float(np.spacing(end)) + 1e-14
+        it.maxStepSize = h  # SolveSteps takes its step size from maxStepSize
+        it.numberOfSteps = substeps
+        try:
+            ok = self.solver.SolveSteps(self.mbs, self.settings)
+        except Exception as exc:  # Exudyn raises for some failures, returns False for others
+            raise LockstepError(f"Exudyn solver {self.config.solver} raised: {exc}") from exc
+        if not ok:
+            raise LockstepError(
+                f"Exudyn solver {self.config.solver} failed between t = {self._time_s:.9g} s "
+                f"and {t_end_s:.9g} s (no convergence or invalid state)"
+            )
+        self._time_s = t_end_s
+
+    def save_state(self) -> tuple[Any, ...]:
+        """An opaque snapshot: coordinates, velocities, accelerations and both clocks."""
+        sd = self.mbs.systemData
+        state = [np.array(v, dtype=float, copy=True) for v in sd.GetSystemState()]
+        acc = np.array(sd.GetODE2Coordinates_tt(), dtype=float, copy=True)
+        return state, acc, sd.GetTime(), self._time_s
+
+    def restore_state(self, snapshot: tuple[Any, ...]) -> None:
+        """Return to a snapshot from save_state() (state vectors, accelerations and time)."""
+        state, acc, exudyn_time, time_s = snapshot
+        sd = self.mbs.systemData
+        sd.SetSystemState(state)
+        sd.SetODE2Coordinates_tt(acc)
+        sd.SetTime(exudyn_time)
+        self.solver.it.currentTime = exudyn_time
+        self._time_s = time_s
+
+    def finalize(self) -> None:
+        """Release solver resources (safe to call more than once; never raises)."""
+        if self._initialized:
+            try:
+                self.solver.FinalizeSolver(self.mbs, self.settings)
+            except Exception:  # noqa: BLE001 - end-of-life cleanup must not raise
+                pass
+            self._initialized = False
+
+
+def _make_settings(config: LockstepConfig) -> exu.SimulationSettings:
+    s = exu.SimulationSettings()
+    s.solution.file.write = False
+    s.timeIntegration.verboseMode = config.verbose
+    s.displayComputationTime = False
+    s.displayStatistics = False
+    s.timeIntegration.automaticStepSize = False
+    ti = s.timeIntegration
+    if config.explicit:
+        ti.solverType = EXPLICIT_SOLVERS[config.solver]
+    else:
+        ti.solverType = IMPLICIT_SOLVERS[config.solver]
+        trapezoidal = config.solver == "TrapezoidalIndex2"
+        ti.generalizedAlpha.useNewmark = trapezoidal
+        ti.generalizedAlpha.useIndex2Constraints = trapezoidal
+        ti.generalizedAlpha.spectralRadius = config.spectral_radius
+        ti.generalizedAlpha.computeInitialAccelerations = True
+        ti.newton.relativeTolerance = config.newton_relative_tolerance
+    return s
