@@ -157,6 +157,14 @@ def read_csv(path: str | Path) -> Recording:
 
 
 def _parse_rows(path: str | Path, rows: list[str], width: int) -> np.ndarray:
+    if not rows:
+        return np.empty((0, width))
+    try:  # numpy's C parser; on failure the loop below finds and names the bad line
+        data = np.loadtxt(rows, delimiter=",", ndmin=2, dtype=float)
+        if data.shape == (len(rows), width):
+            return data
+    except ValueError:
+        pass
     data = np.empty((len(rows), width))
     for k, line in enumerate(rows):
         fields = line.split(",")

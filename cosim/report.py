@@ -8,6 +8,13 @@ scaled unit. Numbers are printed with `format_number`, so a table and metrics.js
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from cosim.metrics import MetricSpec
+    from cosim.plots import PlotSpec
+    from cosim.recording import Recording
 
 STAT_TITLES = {
     "mae": "MAE",
@@ -148,3 +155,30 @@ def rank_runs(runs: Mapping[str, Mapping], metric: str, stat: str = "mae") -> li
         return sum(values) / len(values)
 
     return sorted(runs, key=score)
+
+
+def write_report(
+    folder: str | Path,
+    rec: Recording,
+    metrics: Sequence[MetricSpec] = (),
+    plots: Sequence[PlotSpec] = (),
+    title: str = "",
+) -> dict:
+    """Analyse one run into its results folder: metrics.json, metrics.md and one PNG per plot.
+
+    Returns the metrics dict. Bad specs raise ValueError before any file is written, so the
+    caller can report them as a scenario problem.
+    """
+    from cosim.metrics import compute_metrics, write_metrics
+    from cosim.plots import build_figure, save_figure
+
+    names = [spec.name for spec in plots]
+    if len(set(names)) != len(names):
+        raise ValueError(f"plot names must be distinct, got {names}")
+    values = compute_metrics(rec, metrics)
+    figures = [(spec.name, build_figure(rec, spec)) for spec in plots]
+    if metrics:
+        write_metrics(folder, values, title or "Metrics")
+    for name, fig in figures:
+        save_figure(fig, folder, name)
+    return values

@@ -8,6 +8,7 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
+from cosim.metrics import MetricSpec
 from cosim.plots import (
     DPI,
     PlotSpec,
@@ -18,6 +19,7 @@ from cosim.plots import (
     plot_signals,
 )
 from cosim.recording import Recording
+from cosim.report import write_report
 
 N = 201
 JOINTS = tuple(f"Joint {i}" for i in range(1, 7))
@@ -106,3 +108,20 @@ def test_png_files_are_valid_and_deterministic(tmp_path):
 def test_bad_plot_specs_raise_value_error(spec, message):
     with pytest.raises(ValueError, match=message):
         build_figure(recording(), spec)
+
+
+def test_write_report_fills_a_results_folder(tmp_path):
+    metric = MetricSpec("joints", "ref.q_d", "robot.q", scale=1e3, unit="1e-3 rad", labels=JOINTS)
+    values = write_report(tmp_path, recording(), [metric], [ERROR], title="Run")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "joint_error.png",
+        "metrics.json",
+        "metrics.md",
+    ]
+    # e_k = (k + 1) 1e-3 cos(2 pi t): 200 samples of one whole period (sum cos^2 = 100) plus
+    # the end sample cos(2 pi) = 1, so RMSE = (k + 1) sqrt(101 / 201) in 1e-3 rad
+    rmse = [values["joints"]["components"][j]["rmse"] for j in JOINTS]
+    np.testing.assert_allclose(rmse, np.arange(1, 7) * math.sqrt(101 / 201), rtol=1e-12)
+    with pytest.raises(ValueError, match="distinct"):
+        write_report(tmp_path / "x", recording(), [], [ERROR, ERROR])
+    assert not (tmp_path / "x").exists()
