@@ -61,13 +61,13 @@ def _controller(name: str, cfg: UnitConfig, base: Path) -> Unit:
 
 
 def _fmu(name: str, cfg: UnitConfig, base: Path) -> Unit:
-    from cosim.units.fmu import FmuUnit
-
     if not cfg.path:
         raise KindError("path", "kind fmu needs `path:` to an .fmu file")
     path = (base / cfg.path).resolve()
     if not path.is_file():
         raise KindError("path", f"FMU file not found: {cfg.path} (looked at {path})")
+    from cosim.units.fmu import FmuUnit
+
     ft = True if cfg.feedthrough is None else cfg.feedthrough
     return FmuUnit(name, path, feedthrough=ft, **cfg.options)
 
