@@ -118,7 +118,10 @@ def _manifest(plan: Plan, stop_ns: int) -> dict:
 
 
 def _versions() -> dict:
-    out = {"python": platform.python_version(), "platform": platform.platform()}
+    out: dict[str, str | None] = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
     for name in PACKAGES:
         try:
             out[name] = metadata.version(name)

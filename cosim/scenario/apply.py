@@ -163,9 +163,9 @@ def _record_signals(s: Scenario, system: SystemStructure, problems: Problems) ->
                 chosen.append(ref)
     needed: list[tuple[str, str]] = []
     for name, m in s.metrics.items():
-        for key, text in (("signal", m.signal), ("minus", m.minus)):
-            if text:
-                ref = _signal(system, text, f"metrics.{name}.{key}", problems)
+        for key, given in (("signal", m.signal), ("minus", m.minus)):
+            if given:
+                ref = _signal(system, given, f"metrics.{name}.{key}", problems)
                 needed += [ref] if ref else []
         if len(m.window) not in (0, 1, 2):
             problems.add(f"metrics.{name}.window", "expected [start] or [start, stop]")

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from cosim.metrics import MetricSpec
 from cosim.plots import PlotSpec
 from cosim.scenario.schema import Scenario
 from cosim.time import to_s
 
 
-def _window(window: list[int]) -> tuple[float, float | None]:
+def _window(window: Sequence[int]) -> tuple[float, float | None]:
     start = to_s(window[0]) if window else 0.0
     stop = to_s(window[1]) if len(window) > 1 else None
     return start, stop

@@ -1,0 +1,31 @@
+# Two commands do everything on a fresh machine (Python 3.11 + gcc):
+#   make demo   set up, then run the main scenario end to end (results/serial_smc/)
+#   make test   set up, then lint, type-check and run the test suite
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+
+.PHONY: setup demo test bench clean
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e ".[test,links]"
+	touch $@
+
+demo: setup
+	$(BIN)/cosim run scenarios/serial_smc.yaml
+
+test: setup
+	$(BIN)/ruff check cosim controllers plant_exudyn fmus tests bench
+	$(BIN)/mypy
+	$(BIN)/python -m pytest; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
+
+bench: setup
+	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+clean:
+	rm -rf results out .fmu-cache
