@@ -47,6 +47,8 @@ class PlotSpec:
     legend: tuple[str, ...] = ()  # per signal legend entries; default the signal text
     wrap_angles: tuple[int, ...] = ()  # 0-based components wrapped to [-pi, pi) (differences)
     components: tuple[int, ...] = ()  # 0-based components to draw; () = all
+    scales: tuple[float, ...] = ()  # per drawn component, overrides `scale` (pose: mm, mrad)
+    ylabels: tuple[str, ...] = ()  # per drawn component, overrides `ylabel`
 
 
 def grid_shape(n: int) -> tuple[int, int]:
@@ -76,18 +78,23 @@ def _series(rec: Recording, spec: PlotSpec) -> tuple[np.ndarray, list[np.ndarray
     for i in (*spec.wrap_angles, *chosen):
         if not 0 <= i < size:
             raise ValueError(f"plot {spec.name!r}: component {i} out of range (size {size})")
+    if spec.scales and len(spec.scales) != len(chosen):
+        raise ValueError(f"plot {spec.name!r}: {len(spec.scales)} scales, {len(chosen)} components")
+    scale = np.asarray(spec.scales, dtype=float) if spec.scales else spec.scale
     out = []
     for a in arrays:
         a = a.copy()
         for i in spec.wrap_angles:
             a[:, i] = wrap_to_pi(a[:, i])
-        out.append(a[:, chosen] * spec.scale)
+        out.append(a[:, chosen] * scale)
     return window.time, out, chosen
 
 
 def _check_lengths(spec: PlotSpec, n: int, n_lines: int) -> None:
     if spec.labels and len(spec.labels) != n:
         raise ValueError(f"plot {spec.name!r}: {len(spec.labels)} labels for {n} components")
+    if spec.ylabels and len(spec.ylabels) != n:
+        raise ValueError(f"plot {spec.name!r}: {len(spec.ylabels)} ylabels for {n} components")
     if spec.legend and len(spec.legend) != n_lines:
         raise ValueError(f"plot {spec.name!r}: {len(spec.legend)} legend entries, {n_lines} lines")
 
@@ -109,7 +116,7 @@ def _figure(
             style = LINE_STYLES[j % len(LINE_STYLES)]
             ax.plot(t, values[:, k], linestyle=style, linewidth=0.9, label=label)
         ax.set_title(titles[k], fontsize=9)
-        ax.set_ylabel(spec.ylabel, fontsize=8)
+        ax.set_ylabel(spec.ylabels[k] if spec.ylabels else spec.ylabel, fontsize=8)
         ax.grid(True, linewidth=0.4, alpha=0.6)
         ax.tick_params(labelsize=7)
         ax.margins(x=0)

@@ -70,6 +70,17 @@ def test_components_window_and_two_signals_per_axes():
         assert ax.get_lines()[0].get_xdata()[0] == 0.5
 
 
+def test_per_component_scales_and_ylabels():
+    spec = PlotSpec(
+        "pose", ("ref.q_d - robot.q",), components=(0, 3), scales=(1e3, 1.0),
+        ylabels=("Error (mm)", "Error (rad)"),
+    )  # fmt: skip
+    first, second = build_figure(recording(), spec).axes
+    assert (first.get_ylabel(), second.get_ylabel()) == ("Error (mm)", "Error (rad)")
+    assert np.max(np.abs(first.get_lines()[0].get_ydata())) == pytest.approx(1.0)
+    assert np.max(np.abs(second.get_lines()[0].get_ydata())) == pytest.approx(4e-3)
+
+
 def test_comparison_has_one_line_per_run_in_order():
     recs = {"DRNN-ASMC": recording(0.5), "SMC": recording(1.0)}
     fig = build_comparison_figure(recs, ERROR)
@@ -103,6 +114,8 @@ def test_png_files_are_valid_and_deterministic(tmp_path):
         (PlotSpec("p", ("robot.qd",)), "unknown signal"),
         (PlotSpec("p", ("robot.q",), start=2.0), "no samples"),
         (PlotSpec("p", ("robot.q",), labels=("a", "b")), "labels"),
+        (PlotSpec("p", ("robot.q",), scales=(1.0,)), "scales"),
+        (PlotSpec("p", ("robot.q",), ylabels=("a",)), "ylabels"),
     ],
 )
 def test_bad_plot_specs_raise_value_error(spec, message):
