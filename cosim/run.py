@@ -60,6 +60,7 @@ def run_plan(plan: Plan, folder: Path, progress: bool = True, stop_ns: int | Non
         manifest.update(status="failed", error=str(e), wall_time_s=time.perf_counter() - t0)
         manifest["rows_recorded"] = recorder.rows
         _write_json(folder / "manifest.json", manifest)
+        _analyse_partial(plan, csv, folder)
         raise
     wall = time.perf_counter() - t0
     result = RunResult(folder, csv, wall, to_s(stop - s.time.start))
@@ -78,20 +79,24 @@ def run_plan(plan: Plan, folder: Path, progress: bool = True, stop_ns: int | Non
 
 
 def _analyse(plan: Plan, csv: Path, folder: Path) -> tuple[dict, list[Path]]:
-    from cosim.metrics import compute_metrics, write_metrics
-    from cosim.plots import plot_signals
     from cosim.recording import read_csv
+    from cosim.report import write_report
     from cosim.scenario.specs import metric_specs, plot_specs
 
     s = plan.scenario
     if not s.metrics and not s.plots:
         return {}, []
-    rec = read_csv(csv)
-    metrics = compute_metrics(rec, metric_specs(s)) if s.metrics else {}
-    if metrics:
-        write_metrics(folder, metrics, s.description or s.name)
-    plots = [plot_signals(rec, spec, folder) for spec in plot_specs(s)]
-    return metrics, plots
+    plots = plot_specs(s)
+    metrics = write_report(folder, read_csv(csv), metric_specs(s), plots, s.description or s.name)
+    return metrics, [folder / f"{p.name}.png" for p in plots]
+
+
+def _analyse_partial(plan: Plan, csv: Path, folder: Path) -> None:
+    """After a failure: plots of what was recorded, if there is anything to show."""
+    try:
+        _analyse(plan, csv, folder)
+    except Exception:  # the run's own error is what matters; the CSV stays either way
+        pass
 
 
 def _manifest(plan: Plan, stop_ns: int) -> dict:

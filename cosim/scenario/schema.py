@@ -75,6 +75,8 @@ class PlotConfig:
     scale: float = 1.0
     labels: list[str] = field(default_factory=list)  # per component subplot titles
     legend: list[str] = field(default_factory=list)  # per signal
+    scales: list[float] = field(default_factory=list)  # per component, overrides scale
+    ylabels: list[str] = field(default_factory=list)  # per component, overrides ylabel
     wrap_angles: list[int] = field(default_factory=list)  # 0-based components to wrap to +-pi
     components: list[int] = field(default_factory=list)  # 0-based components; [] = all
 

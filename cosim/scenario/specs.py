@@ -57,6 +57,8 @@ def plot_specs(s: Scenario) -> list[PlotSpec]:
                 legend=tuple(p.legend),
                 wrap_angles=tuple(p.wrap_angles),
                 components=tuple(p.components),
+                scales=tuple(p.scales),
+                ylabels=tuple(p.ylabels),
             )
         )
     return specs
