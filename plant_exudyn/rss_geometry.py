@@ -58,14 +58,14 @@ class RSSGeometry:
     """Kinematic and inertial parameters of the 6-RSS robot (estimates, see module docstring)."""
 
     base_radius: float = 0.25
-    base_half_angle: float = np.radians(12.0)
-    platform_radius: float = 0.17
-    platform_half_angle: float = np.radians(12.0)
-    crank_length: float = 0.09
+    base_half_angle: float = np.radians(20.0)
+    platform_radius: float = 0.20
+    platform_half_angle: float = np.radians(20.0)
+    crank_length: float = 0.13
     home_height: float = 0.116
     rod_length: float = 0.0  # 0 -> derived so that every crank is at angle 0 in the home pose
     # crank: uniform bar of `crank_mass` from the pivot to the tip, plus a hub (estimates)
-    crank_mass: float = 0.6
+    crank_mass: float = 0.8
     crank_hub_inertia: float = 2.0e-4  # motor-side rotor + hub about the crank axis, kg m^2
     crank_damping: float = 0.05  # viscous friction at each crank joint, N m s/rad
     # moving platform with the stage's fixed part (estimates: aluminium plate + AGR75 housing)

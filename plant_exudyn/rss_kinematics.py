@@ -74,7 +74,10 @@ def inverse_kinematics(geom: RSSGeometry, pose: np.ndarray, check_range: bool = 
 
 def check_crank_range(theta: np.ndarray, limit: float = CRANK_LIMIT) -> None:
     """ReachError if a crank is outside the singularity-free range (-limit, limit) rad."""
-    for k, t in enumerate(np.asarray(theta, dtype=float)):
+    theta = np.asarray(theta, dtype=float)
+    if np.all(np.abs(theta) < limit):
+        return
+    for k, t in enumerate(theta):
         if not -limit < t < limit:
             raise ReachError(k, f"crank angle {t:.4f} rad outside (-{limit}, {limit}) rad")
 
