@@ -1,0 +1,68 @@
+"""Cost of one photogrammetry frame and of one AKF step (run on demand, prints numbers).
+
+python bench/bench_sensor_akf.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from controllers.akf import make_akf
+from plant_exudyn.ctrack import CTrackSensor
+from plant_exudyn.photogrammetry import CameraConfig
+from plant_exudyn.reflectors import default_target
+
+POSES = {
+    "serial_ee": np.array([1.2, 0.1, 1.0, 0.3, -0.2, 0.1]),
+    "platform": np.array([0.8, -0.2, 0.6, 0.1, 0.05, -0.1]),
+    "base": np.array([0.8, -0.2, 0.3, 0.0, 0.0, 0.0]),
+}
+
+
+def per_call(fn, n: int) -> float:
+    """Median over 5 repeats of the mean wall time (s) per call of fn()."""
+    runs = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        runs.append((time.perf_counter() - t0) / n)
+    return float(np.median(runs))
+
+
+def bench_sensor() -> None:
+    rng = np.random.default_rng(0)
+    for names in (["serial_ee"], ["platform", "base"], ["serial_ee", "platform", "base"]):
+        for refine in (False, True):
+            sensor = CTrackSensor([default_target(n) for n in names], CameraConfig(refine=refine))
+            poses = {n: POSES[n] for n in names}
+            points = sum(sensor.targets[n].size for n in names)
+            dt = per_call(lambda s=sensor, p=poses: s.measure(p, rng), 300)
+            label = "DLT + Gauss-Newton" if refine else "DLT only"
+            print(
+                f"sensor frame, {'+'.join(names):26s} {points:2d} reflectors, {label:18s}: "
+                f"{dt * 1e3:.3f} ms"
+            )
+
+
+def bench_akf() -> None:
+    for window in (15, 20, 30):
+        t0 = time.perf_counter()
+        step = make_akf(window=window)
+        build = time.perf_counter() - t0
+        p = step.default_parameters()
+        xi = np.array(step.initial_state)
+        u = np.array([1.0, 0.1, 0.9, 0.2, 0.0, -0.1, 1.0])
+        _, xi = step.evaluate(u, xi, p)
+        dt = per_call(lambda s=step, x=xi, u=u, p=p: s.evaluate(u, x, p), 2000)
+        print(
+            f"AKF N = {window:2d}: state {step.n_x:4d}, build {build * 1e3:.1f} ms, "
+            f"StepFunction.evaluate {dt * 1e6:.1f} us"
+        )
+
+
+if __name__ == "__main__":
+    bench_sensor()
+    bench_akf()
