@@ -184,8 +184,8 @@ def _make_settings(config: LockstepConfig) -> exu.SimulationSettings:
     s = exu.SimulationSettings()
     s.solution.file.write = False
     s.timeIntegration.verboseMode = config.verbose
-    s.displayComputationTime = False
-    s.displayStatistics = False
+    s.show.computationTime = False
+    s.show.statistics = False
     s.timeIntegration.automaticStepSize = False
     ti = s.timeIntegration
     if config.explicit:

@@ -18,15 +18,20 @@ some Fc != 0.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
 
 import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 from exudyn.robotics import Robot, RobotBase, RobotLink, RobotTool
 
+from cosim.time import to_s
+from cosim.unit import Port, Unit, UnitDescription
+from plant_exudyn.lockstep import LockstepConfig, LockstepSolver
 from plant_exudyn.m20ia import M20iAParameters
-from plant_exudyn.poses import pose_to_transform, rot_x, rot_z
+from plant_exudyn.poses import pose_to_transform, rot_x, rot_z, transform_to_pose
 
 _AXIS_NAMES = ("x", "y", "z")
 
@@ -169,3 +174,143 @@ def build_serial_robot(
 
 def _vec6(v: np.ndarray | None) -> np.ndarray:
     return np.zeros(6) if v is None else np.asarray(v, float).reshape(6)
+
+
+class SerialRobotUnit(Unit):
+    """The M-20iA plant as a co-simulation unit (feedthrough=False: outputs belong to t + dt).
+
+    Inputs: tau[6] control torque, tau_d[6] disturbance (eq. 6.1 integrates tau - tau_d).
+    Outputs: q, qd, ee_pose (F_es) and roller_pose (F_r) as [x, y, z, alpha, beta, gamma]
+    (poses.py), limit_violation[1] = 1 while a joint is outside its position limits or speed.
+    Parameters: q0, qd0, mass_scale (all masses/inertias/friction), head_mass, viscous, coulomb.
+    Structural options (constructor): solver, substeps, params (an M20iAParameters).
+    Lifecycle as in cosim.unit: the Exudyn system is built in setup(), the solver initialised
+    in start() with the inputs set by then. A non-finite input or state, or a solver failure,
+    raises RuntimeError; the unit is broken afterwards.
+    """
+
+    supports_state = True
+
+    def __init__(
+        self,
+        name: str,
+        solver: str = "RK44",
+        substeps: int = 1,
+        params: M20iAParameters | None = None,
+    ):
+        super().__init__(name)
+        self.config = LockstepConfig(solver=solver)
+        if substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps}")
+        self.substeps = substeps
+        self.base_params = params or M20iAParameters()
+        self.model: SerialRobotModel | None = None
+        self._stepper: LockstepSolver | None = None
+        self._inputs = {"tau": np.zeros(6), "tau_d": np.zeros(6)}
+
+    def describe(self) -> UnitDescription:
+        p = self.base_params
+        return UnitDescription(
+            inputs=(
+                Port("tau", 6, "N.m", "control torque"),
+                Port("tau_d", 6, "N.m", "disturbance torque (eq. 6.1: tau - tau_d)"),
+            ),
+            outputs=(
+                Port("q", 6, "rad", "joint angles (ROS-I convention)"),
+                Port("qd", 6, "rad/s", "joint speeds"),
+                Port("ee_pose", 6, "", "flange F_es pose [m, rad], Z-Y-X Euler"),
+                Port("roller_pose", 6, "", "roller F_r pose [m, rad], Z-Y-X Euler"),
+                Port("limit_violation", 1, "", "1 if a joint is past its position/speed limit"),
+            ),
+            parameters=(
+                Port("q0", 6, "rad", "initial joint angles"),
+                Port("qd0", 6, "rad/s", "initial joint speeds"),
+                Port("mass_scale", 1, "", "factor on masses, inertias, friction", (1.0,)),
+                Port("head_mass", 1, "kg", "AFP head mass", (p.head_mass,)),
+                Port("viscous", 6, "N.m.s/rad", "viscous friction Fv", tuple(p.viscous)),
+                Port("coulomb", 6, "N.m", "smoothed Coulomb friction Fc", tuple(p.coulomb)),
+            ),
+            feedthrough=False,
+            kind="exudyn.serial_robot",
+            info={"solver": self.config.solver, "substeps": self.substeps},
+        )
+
+    def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
+        desc = self.describe()
+        values = {p.name: p.start_value() for p in desc.parameters}
+        for key, v in parameters.items():
+            values[desc.parameter(key).name] = np.asarray(v, float).reshape(-1)
+        params = replace(
+            self.base_params,
+            head_mass=float(values["head_mass"][0]),
+            viscous=tuple(values["viscous"]),
+            coulomb=tuple(values["coulomb"]),
+        ).scaled(float(values["mass_scale"][0]))
+        self._sc = exu.SystemContainer()
+        mbs = self._sc.AddSystem()
+        self.model = build_serial_robot(mbs, params, values["q0"], values["qd0"])
+        mbs.Assemble()
+        self._stepper = LockstepSolver(mbs, self.config)
+        self._start_s = to_s(start_ns)
+
+    def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
+        for key, v in values.items():
+            arr = np.asarray(v, float).reshape(6)
+            if not np.all(np.isfinite(arr)):
+                raise RuntimeError(f"input {key} is not finite: {arr}")
+            self._inputs[key] = arr.copy()
+        self._apply_inputs()
+
+    def start(self) -> None:
+        self._apply_inputs()
+        self._require().initialize(self._start_s)
+
+    def do_step(self, t_ns: int, dt_ns: int) -> None:
+        stepper = self._require()
+        if abs(stepper.time_s - to_s(t_ns)) > 1e-12:
+            raise RuntimeError(f"step from t = {to_s(t_ns)} s but the plant is at {stepper.time_s}")
+        self._apply_inputs()
+        stepper.advance(to_s(t_ns + dt_ns), self.substeps, to_s(dt_ns) / self.substeps)
+        model = self.model
+        assert model is not None
+        state = np.concatenate([model.q(), model.qd()])
+        if not np.all(np.isfinite(state)):
+            raise RuntimeError(f"non-finite robot state after the step: {state}")
+
+    def get_outputs(self) -> dict[str, np.ndarray]:
+        model = self.model
+        if model is None:
+            raise RuntimeError("get_outputs() before setup()")
+        q, qd, p = model.q(), model.qd(), model.params
+        over = np.any(q < np.array(p.q_min)) or np.any(q > np.array(p.q_max))
+        over = over or np.any(np.abs(qd) > np.array(p.qd_max))
+        return {
+            "q": q,
+            "qd": qd,
+            "ee_pose": transform_to_pose(model.flange_transform()),
+            "roller_pose": transform_to_pose(model.roller_transform()),
+            "limit_violation": np.array([1.0 if over else 0.0]),
+        }
+
+    def end(self) -> None:
+        if self._stepper is not None:
+            self._stepper.finalize()
+
+    def save_state(self) -> Any:
+        return self._require().save_state(), {k: v.copy() for k, v in self._inputs.items()}
+
+    def restore_state(self, state: Any) -> None:
+        solver_state, inputs = state
+        self._require().restore_state(solver_state)
+        self._inputs = {k: v.copy() for k, v in inputs.items()}
+        self._apply_inputs()
+
+    def _apply_inputs(self) -> None:
+        if self.model is not None:
+            force = self._inputs["tau"] - self._inputs["tau_d"]
+            self.model.mbs.SetObjectParameter(self.model.tree, "jointForceVector", force)
+
+    def _require(self) -> LockstepSolver:
+        if self._stepper is None:
+            raise RuntimeError(f"unit {self.name!r} used before setup()")
+        return self._stepper

@@ -1,0 +1,143 @@
+"""Model-based sliding mode control of the serial robot (thesis 6.5.1, eqs. 6.4-6.10).
+
+    e = q_d - q,  s = e_dot + zeta e                                  (eqs. 6.4, 6.5)
+    qd_r = qd_d + zeta e,  qdd_r = qdd_d + zeta e_dot                  (eq. 6.6)
+    tau_n = M0(q) qdd_r + C0(q, qd) qd_r + G0(q) + tau_f0(qd)          (eq. 6.8)
+    tau = tau_n + Ks s + Ki int(s) dt + Kr sw(s),  clipped to +-tau_max (eq. 6.7 without dU)
+
+sw(s) = sgn(s) (eq. 6.10, `switching` = 0) or sat(s / phi) (boundary layer, `switching` = 1).
+The nominal model is `nominal_scale` times the plant model (thesis 6.6.1: 0.8): M, C, G and
+tau_f are linear in masses, inertias and friction, so this is SerialDynamics(params.scaled(k)).
+
+Discretisation at dt: the state xi is the integral of s by forward Euler,
+xi_{k+1} = xi_k + dt s_k, and tau_k uses xi_k (the integral up to t_k).
+
+Default gains. The thesis' Ks = 180, Ki = 120, Kr = 50 (all joints) were set for its model;
+here the joint inertias span 4 decades (M_jj(0) ~ 30, 108, 23, 0.12, 0.46, 0.03 kg m^2), so
+one gain cannot suit all joints: on J6, Ks dt / M = 6 at dt = 1 ms is an unstable discrete
+loop. Gains are therefore rates times the nominal inertia m_j = M0_jj(q = 0):
+Ks = lambda_s m_j, Ki = lambda_i m_j, Kr = lambda_r m_j, with lambda_s = 100 1/s (lambda_s dt
+= 0.1, far inside the discrete limit of 2 even where M_jj(q) is a few times smaller),
+lambda_i = lambda_s^2 / 4 (the loop M s_dot + Ks s + Ki int s = dU is critically damped, double
+pole at -lambda_s / 2), lambda_r = 25 1/s (Kr / Ks = 0.25, close to the thesis' 50/180; chatter
+in s per sample ~ lambda_r dt = 0.025 rad/s), zeta = 20 1/s, phi = 0.05 rad/s.
+
+Error bound after the transient (linear part, decoupled joints, switching term dissipative):
+the impulse response of s / dU = p / (m p^2 + Ks p + Ki) at critical damping has L1 norm
+4 / (e Ks), and e / s = 1 / (p + zeta) has 1 / zeta, so
+    |e_j| <= 4 D_j / (e zeta_j Ks_j),  D_j = sup |dU_j| (eq. 6.9),
+with dU = (1 - nominal_scale) (M qdd_r + C qd_r + G + tau_f) + tau_d. `error_bound` computes it.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from controllers.serial_dynamics import SerialDynamics
+from controllers.spec import StepFunction
+from cosim.unit import Port
+from plant_exudyn.m20ia import M20iAParameters
+
+LAMBDA_S = 100.0
+LAMBDA_I = LAMBDA_S**2 / 4.0
+LAMBDA_R = 25.0
+ZETA = 20.0
+PHI = 0.05
+
+
+def default_gains(params: M20iAParameters, nominal_scale: float = 0.8) -> dict[str, np.ndarray]:
+    """Per-joint Ks, Ki, Kr from the nominal inertia at q = 0 (see module docstring)."""
+    m = nominal_scale * np.diag(np.array(SerialDynamics(params).M(np.zeros(6))))
+    return {"Ks": LAMBDA_S * m, "Ki": LAMBDA_I * m, "Kr": LAMBDA_R * m}
+
+
+def error_bound(ks: np.ndarray, zeta: np.ndarray, d_max: np.ndarray) -> np.ndarray:
+    """|e_j| <= 4 D_j / (e zeta_j Ks_j) after the transient (module docstring)."""
+    return 4.0 * np.asarray(d_max) / (np.e * np.asarray(zeta) * np.asarray(ks))
+
+
+def make_serial_smc(params: M20iAParameters | None = None, **overrides: object) -> StepFunction:
+    """The SMC step function; `overrides` replace parameter defaults (e.g. Ks=[...], dt=0.002)."""
+    params = params or M20iAParameters()
+    nominal_scale = float(np.asarray(overrides.get("nominal_scale", 0.8)))
+    gains = default_gains(params, nominal_scale)
+    defaults: dict[str, object] = {
+        "dt": 0.001,
+        "zeta": np.full(6, ZETA),
+        **gains,
+        "phi": np.full(6, PHI),
+        "switching": 0.0,
+        "nominal_scale": nominal_scale,
+        "tau_max": np.full(6, 1e6),
+    }
+    unknown = set(overrides) - set(defaults)
+    if unknown:
+        raise KeyError(f"unknown SMC parameter(s) {sorted(unknown)}; known: {sorted(defaults)}")
+    defaults.update(overrides)
+    parameters = _parameter_ports(defaults)
+    inputs = tuple(
+        Port(n, 6, u, d)
+        for n, u, d in (
+            ("q_d", "rad", "desired joint angles"),
+            ("qd_d", "rad/s", "desired joint speeds"),
+            ("qdd_d", "rad/s2", "desired joint accelerations"),
+            ("q", "rad", "measured joint angles"),
+            ("qd", "rad/s", "measured joint speeds"),
+        )
+    )
+    outputs = (
+        Port("tau", 6, "N.m", "control torque"),
+        Port("s", 6, "rad/s", "sliding variable (eq. 6.5)"),
+        Port("e", 6, "rad", "position error q_d - q (eq. 6.4)"),
+    )
+    function = _build(SerialDynamics(params))
+    return StepFunction(
+        name="smc",
+        description="model-based sliding mode control of the serial robot (eqs. 6.4-6.10)",
+        function=function,
+        inputs=inputs,
+        outputs=outputs,
+        parameters=parameters,
+        initial_state=(0.0,) * 6,
+    )
+
+
+def _parameter_ports(values: dict[str, object]) -> tuple[Port, ...]:
+    meta = {
+        "dt": (1, "s", "sample period"),
+        "zeta": (6, "1/s", "sliding-surface slope (eq. 6.5)"),
+        "Ks": (6, "N.m.s/rad", "proportional gain on s"),
+        "Ki": (6, "N.m/rad", "integral gain on s"),
+        "Kr": (6, "N.m", "switching gain"),
+        "phi": (6, "rad/s", "boundary-layer width of sat(s/phi)"),
+        "switching": (1, "", "0 = sgn (eq. 6.10), 1 = sat(s/phi)"),
+        "nominal_scale": (1, "", "nominal model = scale x plant model (eq. 6.8)"),
+        "tau_max": (6, "N.m", "torque saturation"),
+    }
+    ports = []
+    for name, (size, unit, desc) in meta.items():
+        start = np.broadcast_to(np.asarray(values[name], float), (size,))
+        ports.append(Port(name, size, unit, desc, tuple(float(v) for v in start)))
+    return tuple(ports)
+
+
+def _build(model: SerialDynamics) -> ca.Function:
+    u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", 6), ca.SX.sym("p", 39)
+    q_d, qd_d, qdd_d, q, qd = (u[6 * k : 6 * k + 6] for k in range(5))
+    dt, zeta, ks, ki, kr = p[0], p[1:7], p[7:13], p[13:19], p[19:25]
+    phi, switching, scale, tau_max = p[25:31], p[31], p[32], p[33:39]
+    e = q_d - q
+    e_dot = qd_d - qd
+    s = e_dot + zeta * e
+    qd_r = qd_d + zeta * e
+    qdd_r = qdd_d + zeta * e_dot
+    m = model.mass_matrix(q)
+    c = model.coriolis_matrix(q, qd)
+    tau_n = scale * (m @ qdd_r + c @ qd_r + model.gravity(q) + model.friction_torque(qd))
+    sat = ca.fmin(ca.fmax(s / phi, -1.0), 1.0)
+    sw = ca.if_else(switching > 0.5, sat, ca.sign(s))
+    tau = tau_n + ks * s + ki * xi + kr * sw
+    tau = ca.fmin(ca.fmax(tau, -tau_max), tau_max)
+    y = ca.vertcat(tau, s, e)
+    return ca.Function("smc_step", [u, xi, p], [y, xi + dt * s], ["u", "xi", "p"], ["y", "xi_next"])
