@@ -86,10 +86,14 @@ def test_save_restore_continuation_is_bit_exact():
 
 
 def test_substeps_converge_at_fourth_order():
-    """RK44: the 1 ms result differs from the 0.25 ms one by ~16x the 0.5 ms difference."""
+    """RK44 on the smooth (frictionless) robot: error(h) ~ c h^4 across substeps 1, 2, 4.
+
+    (With the tanh Coulomb term, eps = 0.01 rad/s, the observed order drops to ~3.5.)
+    """
     runs = {}
     for n in (1, 2, 4):
-        unit = _unit(substeps=n)
+        unit = SerialRobotUnit("robot", substeps=n)
+        unit.setup({"q0": Q0, "qd0": QD0, "viscous": np.zeros(6), "coulomb": np.zeros(6)}, 0)
         unit.start()
         runs[n] = _run(unit, 200)
     coarse = np.max(np.abs(runs[1] - runs[4]))
