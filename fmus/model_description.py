@@ -1,8 +1,8 @@
 """modelDescription.xml (FMI 2.0 and 3.0 co-simulation) written from a StepFunction's layout.
 
 Value references follow the generic C core (fmus/src/afp_core.h): inputs, then outputs, then
-parameters, one float64 scalar each, then `time`. Vector ports use the structured naming
-convention (`tau[1]` ... `tau[6]`); ports of size 1 keep their bare name.
+parameters, one float64 scalar each, then `time` (declared in FMI 3 only). Vector ports use the
+structured naming convention (`tau[1]` ... `tau[6]`); ports of size 1 keep their bare name.
 
 Causality and variability:
 - inputs: input, continuous (sampled by the FMU at t_k = k * dt);
@@ -193,7 +193,7 @@ def model_description_xml(step: StepFunction, fmi_version: int, sources: list[st
     outputs = [v for v in vs if v.causality == "output"]
     if fmi_version == 2:
         lines.append("    <Outputs>")
-        # FMI 2: index is the 1-based position in ModelVariables (time is listed last).
+        # FMI 2: index is the 1-based position in ModelVariables.
         lines += [f'      <Unknown index="{v.value_reference + 1}"/>' for v in outputs]
         lines.append("    </Outputs>")
     else:
@@ -215,14 +215,8 @@ def _variables_xml(vs: list[Variable], fmi_version: int, time_vr: int) -> list[s
             ]
         else:
             lines.append(f'    <Float64 {_var_attrs(v)}{initial} start="{_num(v.start)}"{unit}/>')
-    if fmi_version == 2:
-        lines += [
-            f'    <ScalarVariable name="time" valueReference="{time_vr}"'
-            ' causality="independent" variability="continuous" description="simulation time">',
-            '      <Real unit="s"/>',
-            "    </ScalarVariable>",
-        ]
-    else:
+    if fmi_version == 3:
+        # FMI 2 leaves `time` out: it is optional there and FMI Library rejects it without start.
         lines.append(
             f'    <Float64 name="time" valueReference="{time_vr}" causality="independent"'
             ' variability="continuous" description="simulation time" unit="s"/>'

@@ -99,3 +99,120 @@ def reference_run(step: StepFunction, n: int, p: np.ndarray | None = None) -> np
         ys[k] = y
         plant.advance(y)
     return ys
+
+
+# A minimal FMI host in C (compiled by the tests with -DFMI=2 or -DFMI=3): loads the binary
+# with dlopen, instantiates, sets kp (value reference 5 of the test controller), runs N
+# steps of h = dt with e = (0.01 (k + 1), -0.02 k) on value references 0, 1 and prints the
+# outputs tau (value references 2, 3) with %.17g, which round-trips float64 exactly.
+# usage: host LIBRARY GUID N DT KP
+C_HOST = r"""
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#if FMI == 2
+#include "fmi2Functions.h"
+#else
+#include "fmi3Functions.h"
+#endif
+
+static void *sym(void *lib, const char *name) {
+    void *f = dlsym(lib, name);
+    if (!f) { fprintf(stderr, "missing symbol %s\n", name); exit(2); }
+    return f;
+}
+#define LOAD(name) name##TYPE *name = (name##TYPE *)sym(lib, #name)
+#define CHECK(call) do { int s_ = (call); if (s_ > 1) { \
+    fprintf(stderr, "%s returned %d\n", #call, s_); return 1; } } while (0)
+
+#if FMI == 2
+static void logger(fmi2ComponentEnvironment e, fmi2String i, fmi2Status s, fmi2String c,
+                   fmi2String m, ...) { (void)e; (void)i; fprintf(stderr, "%d %s %s\n", s, c, m); }
+#else
+static void logger(fmi3InstanceEnvironment e, fmi3Status s, fmi3String c, fmi3String m) {
+    (void)e; fprintf(stderr, "%d %s %s\n", s, c, m); }
+#endif
+
+int main(int argc, char **argv) {
+    if (argc != 6) { fprintf(stderr, "usage: host LIBRARY GUID N DT KP\n"); return 2; }
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (!lib) { fprintf(stderr, "%s\n", dlerror()); return 2; }
+    int n = atoi(argv[3]);
+    double dt = strtod(argv[4], NULL), kp = strtod(argv[5], NULL);
+    const unsigned int vr_e[2] = {0, 1}, vr_tau[2] = {2, 3}, vr_kp[1] = {5};
+    double e[2], tau[2];
+#if FMI == 2
+    LOAD(fmi2Instantiate); LOAD(fmi2SetupExperiment); LOAD(fmi2EnterInitializationMode);
+    LOAD(fmi2ExitInitializationMode); LOAD(fmi2SetReal); LOAD(fmi2GetReal); LOAD(fmi2DoStep);
+    LOAD(fmi2Terminate); LOAD(fmi2FreeInstance);
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
+    if (!c) { fprintf(stderr, "instantiate failed\n"); return 1; }
+    CHECK(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0));
+    CHECK(fmi2SetReal(c, vr_kp, 1, &kp));
+    CHECK(fmi2EnterInitializationMode(c));
+    CHECK(fmi2ExitInitializationMode(c));
+    for (int k = 0; k < n; ++k) {
+        e[0] = 0.01 * (double)(k + 1); e[1] = -0.02 * (double)k;
+        CHECK(fmi2SetReal(c, vr_e, 2, e));
+        CHECK(fmi2DoStep(c, (double)k * dt, dt, 1));
+        CHECK(fmi2GetReal(c, vr_tau, 2, tau));
+        printf("%.17g %.17g\n", tau[0], tau[1]);
+    }
+    CHECK(fmi2Terminate(c));
+    fmi2FreeInstance(c);
+#else
+    LOAD(fmi3InstantiateCoSimulation); LOAD(fmi3EnterInitializationMode);
+    LOAD(fmi3ExitInitializationMode); LOAD(fmi3SetFloat64); LOAD(fmi3GetFloat64);
+    LOAD(fmi3DoStep); LOAD(fmi3Terminate); LOAD(fmi3FreeInstance);
+    fmi3Instance c = fmi3InstantiateCoSimulation("host", argv[2], "", fmi3False, fmi3False,
+                                                 fmi3False, fmi3False, NULL, 0, NULL, logger,
+                                                 NULL);
+    if (!c) { fprintf(stderr, "instantiate failed\n"); return 1; }
+    CHECK(fmi3SetFloat64(c, vr_kp, 1, &kp, 1));
+    CHECK(fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0));
+    CHECK(fmi3ExitInitializationMode(c));
+    fmi3Boolean event, terminate, early;
+    fmi3Float64 last;
+    for (int k = 0; k < n; ++k) {
+        e[0] = 0.01 * (double)(k + 1); e[1] = -0.02 * (double)k;
+        CHECK(fmi3SetFloat64(c, vr_e, 2, e, 2));
+        CHECK(fmi3DoStep(c, (double)k * dt, dt, fmi3True, &event, &terminate, &early, &last));
+        CHECK(fmi3GetFloat64(c, vr_tau, 2, tau, 2));
+        printf("%.17g %.17g\n", tau[0], tau[1]);
+    }
+    CHECK(fmi3Terminate(c));
+    fmi3FreeInstance(c);
+#endif
+    return 0;
+}
+"""
+
+
+def host_inputs(k: int) -> np.ndarray:
+    """The input sequence of C_HOST, computed with the same float64 operations."""
+    return np.array([0.01 * float(k + 1), -0.02 * float(k)])
+
+
+def closed_loop(step: StepFunction, fmu_path, n: int) -> np.ndarray:
+    """n closed-loop steps of the FMU through FmuUnit with h == dt; outputs, shape (n, n_y)."""
+    from controllers.spec import unpack
+    from cosim.units.fmu import FmuUnit
+
+    dt = float(step.default_parameters()[0])
+    dt_ns = round(dt * 1e9)
+    plant = FeedbackPlant(step, dt)
+    unit = FmuUnit("ctrl", fmu_path)
+    ys = np.zeros((n, step.n_y))
+    try:
+        unit.setup({}, 0)
+        unit.start()
+        for k in range(n):
+            unit.set_inputs(unpack(step.inputs, plant.inputs(k)))
+            unit.do_step(k * dt_ns, dt_ns)
+            out = unit.get_outputs()
+            ys[k] = np.concatenate([out[p.name] for p in step.outputs])
+            plant.advance(ys[k])
+    finally:
+        unit.end()
+    return ys
