@@ -78,6 +78,7 @@ class ParallelDynamics:
       task_terms(X, X_d, phi, phi_d) -> (M 6x6, C X_d 6, G 6, tau_f 6, M_X_phi 6)
       crank_torques(X, F) -> tau_crank = J_inv^-T F;  task_force(X, tau_crank) -> J_inv^T tau
       forward(q[7], q_d[7], tau_crank[6], tau_stage) -> q_dd[7]   (coupled with the stage)
+      bias(q[7], q_d[7]) -> (C q_d, G, tau_f) of all 7 coordinates
       mass_matrix(q) -> M (7x7);  potential(q) -> V (gravity, J)
     """
 
@@ -124,6 +125,9 @@ class ParallelDynamics:
             "rss_forward", [q, qd, tau, tau_s], [qdd], ["q", "q_d", "tau", "tau_stage"], ["q_dd"]
         )
         self.mass_matrix = ca.Function("rss_mass", [q], [mass], ["q"], ["M"])
+        self.bias = ca.Function(
+            "rss_bias", [q, qd], [cqd, grav, fric], ["q", "q_d"], ["C_qd", "G", "tau_f"]
+        )
         potential = scale * self._potential(q, theta, payload)
         self.potential = ca.Function("rss_potential", [q], [potential], ["q"], ["V"])
 

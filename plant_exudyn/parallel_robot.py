@@ -284,11 +284,24 @@ def static_crank_torques(
     return numeric(dyn.crank_torques, pose, grav)
 
 
-DEFAULT_KP = (
-    400.0,
-) * 6  # N m/rad (estimates; the identified gains of the thesis' [119] are not public)
-DEFAULT_KI = (4000.0,) * 6  # N m/(rad s)
-DEFAULT_KD = (4.0,) * 6  # N m s/rad
+def use_newmark_index3(settings: exu.SimulationSettings) -> None:
+    """Trapezoidal Newmark (beta 1/4, gamma 1/2) with position-level (index-3) constraints: the
+    rods keep their length to the Newton tolerance, and the state is coordinates, velocities and
+    accelerations only, so Get/SetSystemState rollback is bit exact (generalized-alpha keeps
+    unsaved algorithmic accelerations; index-2 lets the rod lengths drift ~1e-6 m per second)."""
+    ga = settings.timeIntegration.generalizedAlpha
+    ga.useNewmark = True
+    ga.useIndex2Constraints = False
+    ga.newmarkBeta = 0.25
+    ga.newmarkGamma = 0.5
+
+
+# Estimates (the gains identified in the thesis' ref. [119] are not public), chosen for the
+# crank-space inertia of this model (eigenvalues 0.027..0.54 kg m^2 at home): damped, with
+# kd dt / J_min < 1 at dt = 1 ms. (400 / 4000 / 4 was unstable on the slow mode.)
+DEFAULT_KP = (2000.0,) * 6  # N m/rad
+DEFAULT_KI = (10000.0,) * 6  # N m/(rad s)
+DEFAULT_KD = (20.0,) * 6  # N m s/rad
 DEFAULT_STAGE_GAINS = (20.0, 100.0, 0.4)  # kp, ki, kd of the stage servo (estimates)
 
 
@@ -312,7 +325,7 @@ class ParallelRobotUnit(Unit):
         name: str,
         input_mode: str = "position",
         substeps: int = 1,
-        solver: str = "GeneralizedAlpha",
+        solver: str = "Newmark",
         geometry: RSSGeometry | None = None,
         mandrel: YMandrel | None = None,
         layout: str = "two",
@@ -329,7 +342,11 @@ class ParallelRobotUnit(Unit):
         self.input_mode = input_mode
         self._command_name = "theta_d" if input_mode == "position" else "tau"
         self.substeps = int(substeps)
-        self.lockstep = LockstepConfig(solver=solver, newton_relative_tolerance=newton_tolerance)
+        self.solver = solver
+        self.lockstep = LockstepConfig(
+            solver="GeneralizedAlpha" if solver == "Newmark" else solver,
+            newton_relative_tolerance=newton_tolerance,
+        )
         self.geometry = geometry or RSSGeometry()
         self.mandrel = mandrel or YMandrel()
         check_fit(self.mandrel)
@@ -386,6 +403,8 @@ class ParallelRobotUnit(Unit):
         self.stage_command = np.array([stage0])
         self.time_s = to_s(start_ns)
         self.stepper = LockstepSolver(self.model.mbs, self.lockstep)
+        if self.solver == "Newmark":
+            use_newmark_index3(self.stepper.settings)
         self._forces = np.zeros(N_COORDS)
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
