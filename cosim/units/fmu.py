@@ -113,10 +113,9 @@ class FmuUnit(Unit):
         self.start_values = dict(start_values or {})
         self.logging_on = logging_on
         cs = self.md.coSimulation
-        flag = "canGetAndSetFMUstate" if self.fmi_version == 2 else "canGetAndSetFMUState"
-        self.supports_state = bool(getattr(cs, flag, False))
-        ser = "canSerializeFMUstate" if self.fmi_version == 2 else "canSerializeFMUState"
-        self.supports_serialize = bool(getattr(cs, ser, False))
+        # fmpy reports both FMI 2 and FMI 3 capability flags under the FMI 2 attribute names
+        self.supports_state = bool(cs.canGetAndSetFMUstate)
+        self.supports_serialize = bool(cs.canSerializeFMUstate)
         mv = self.md.modelVariables
         self._in = map_ports(mv, "input")
         self._out = map_ports(mv, "output")
