@@ -30,16 +30,16 @@ MS = 1_000_000
 @dataclass(frozen=True)
 class Variant:
     label: str
-    layout: str = "two"
+    layout: str = "split"
     solver: str = "Newmark"
     tolerance: float = 1e-10
     substeps: int = 1
 
 
 VARIANTS = (
-    Variant("default: two trees, Newmark idx3, tol 1e-10"),
+    Variant("default: seven trees, Newmark idx3, tol 1e-10"),
     Variant("one multi-root tree", layout="single"),
-    Variant("seven trees (each crank alone)", layout="split"),
+    Variant("two trees (cranks, platform+stage)", layout="two"),
     Variant("generalized-alpha rho=1", solver="GeneralizedAlpha"),
     Variant("trapezoidal index-2", solver="TrapezoidalIndex2"),
     Variant("Newton tol 1e-8", tolerance=1e-8),

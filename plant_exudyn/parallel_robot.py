@@ -114,7 +114,7 @@ def build_model(
     mandrel: YMandrel | None = None,
     pose0: np.ndarray | None = None,
     stage0: float = 0.0,
-    layout: str = "two",
+    layout: str = "split",
 ) -> ParallelRobotModel:
     """Create and assemble the Exudyn system at pose0 (default home) at rest."""
     geom = geom or RSSGeometry()
@@ -328,7 +328,7 @@ class ParallelRobotUnit(Unit):
         solver: str = "Newmark",
         geometry: RSSGeometry | None = None,
         mandrel: YMandrel | None = None,
-        layout: str = "two",
+        layout: str = "split",
         newton_tolerance: float = 1e-10,
     ):
         super().__init__(name)
