@@ -14,6 +14,7 @@ import ctypes
 from collections import deque
 from ctypes import byref, c_char, c_double, c_size_t, c_uint, c_void_p
 from pathlib import Path
+from typing import Any
 
 from fmpy import calloc, free
 from fmpy import fmi2 as f2
@@ -50,7 +51,7 @@ class FmiApi:
     version = 0
     prefix = ""
 
-    def __init__(self, slave):
+    def __init__(self, slave: Any) -> None:
         self.slave = slave
         self.functions = slave._functions  # ctypes functions with argtypes set by fmpy
         self.c: c_void_p | int | None = None
@@ -74,6 +75,18 @@ class FmiApi:
         self.log.append(f"[{cat}] {text}" if cat else text)
 
     # --- the calls FmuUnit uses (same names for FMI 2 and 3) ---
+    def instantiate(self, name: str, token: str, unzip_dir: Path, logging_on: bool) -> None:
+        raise NotImplementedError
+
+    def enter_initialization(self, start_time: float) -> None:
+        raise NotImplementedError
+
+    def exit_initialization(self) -> None:
+        raise NotImplementedError
+
+    def do_step(self, t: float, h: float) -> None:
+        raise NotImplementedError
+
     def set_real(self, vrs, n: int, values) -> None:
         raise NotImplementedError
 
@@ -130,7 +143,7 @@ class Fmi2Api(FmiApi):
     _st = "state"
     _deserialize_name = "fmi2DeSerializeFMUstate"
 
-    def __init__(self, slave):
+    def __init__(self, slave: Any) -> None:
         super().__init__(slave)
         self._logger = f2.fmi2CallbackLoggerTYPE(
             lambda env, inst, status, cat, msg: self._on_log(status, cat, msg)
@@ -176,7 +189,7 @@ class Fmi3Api(FmiApi):
     prefix = "fmi3"
     _deserialize_name = "fmi3DeserializeFMUState"
 
-    def __init__(self, slave):
+    def __init__(self, slave: Any) -> None:
         super().__init__(slave)
         self._logger = f3.fmi3LogMessageCallback(
             lambda env, status, cat, msg: self._on_log(status, cat, msg)

@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from ctypes import c_double, c_uint, c_void_p
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -58,7 +59,7 @@ class FmuState:
 
 def map_ports(variables, causality: str) -> list[_PortMap]:
     """Group float scalar variables of one causality into vector ports (structured names)."""
-    groups: dict[str, list[tuple[tuple[int, ...], object]]] = {}
+    groups: dict[str, list[tuple[tuple[int, ...], Any]]] = {}
     for v in variables:
         if v.causality != causality or v.type not in _REAL_TYPES:
             continue
@@ -162,13 +163,19 @@ class FmuUnit(Unit):
             modelIdentifier=cs.modelIdentifier,
             instanceName=self.name,
         )
-        self._api = api_cls(slave)
-        self._api.instantiate(self.name, self.md.guid, self._unzip, self.logging_on)
+        self._api = api = api_cls(slave)
+        api.instantiate(self.name, self.md.guid, self._unzip, self.logging_on)
         self._initialize()
+
+    @property
+    def _fmi(self) -> FmiApi:
+        if self._api is None:
+            raise RuntimeError(f"unit {self.name!r} is not set up (or has ended)")
+        return self._api
 
     def _initialize(self) -> None:
         """Apply setup values and enter initialization mode (after instantiate or reset)."""
-        api = self._api
+        api = self._fmi
         values, start_s = self._setup_args
         for name, value in values.items():
             m = self._par_maps.get(name) or next(x for x in self._in if x.port.name == name)
@@ -181,7 +188,7 @@ class FmuUnit(Unit):
 
     def _refresh_inputs(self) -> None:
         if self._inputs.n:
-            self._api.get_real(self._inputs.vrs, self._inputs.n, self._inputs.values)
+            self._fmi.get_real(self._inputs.vrs, self._inputs.n, self._inputs.values)
         self._dirty = False
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
@@ -191,32 +198,32 @@ class FmuUnit(Unit):
         self._dirty = True
 
     def _flush(self) -> None:
-        self._api.set_real(self._inputs.vrs, self._inputs.n, self._inputs.values)
+        self._fmi.set_real(self._inputs.vrs, self._inputs.n, self._inputs.values)
         self._dirty = False
 
     def start(self) -> None:
         if self._dirty:
             self._flush()
-        self._api.exit_initialization()
+        self._fmi.exit_initialization()
         self._started = True
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         if self._dirty:
             self._flush()
-        self._api.do_step(t_ns / 1e9, dt_ns / 1e9)
+        self._fmi.do_step(t_ns / 1e9, dt_ns / 1e9)
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         if self._dirty:
             self._flush()
         out = self._outputs
         if out.n:
-            self._api.get_real(out.vrs, out.n, out.values)
+            self._fmi.get_real(out.vrs, out.n, out.values)
         return {name: out.view[s].copy() for name, s in out.slices.items()}
 
     def reset(self) -> None:
         """Back to the state right after start() (or after setup() if not started)."""
         started = self._started
-        self._api.reset()
+        self._fmi.reset()
         self._initialize()
         if started:
             self.start()
@@ -240,30 +247,28 @@ class FmuUnit(Unit):
         self._require_state()
         if self._dirty:
             self._flush()
-        state = FmuState(self._api.get_state(c_void_p()), self.name)
+        state = FmuState(self._fmi.get_state(c_void_p()), self.name)
         self._states.append(state)
         return state
 
     def restore_state(self, state: FmuState) -> None:
         self._require_state()
-        self._api.set_state(state.pointer)
+        self._fmi.set_state(state.pointer)
         self._refresh_inputs()
 
     def serialize_state(self, state: FmuState) -> bytes:
         self._require_state()
-        return self._api.serialize(state.pointer)
+        return self._fmi.serialize(state.pointer)
 
     def deserialize_state(self, blob: bytes) -> FmuState:
         self._require_state()
-        state = FmuState(self._api.deserialize(blob), self.name)
+        state = FmuState(self._fmi.deserialize(blob), self.name)
         self._states.append(state)
         return state
 
     def _require_state(self) -> None:
         if not self.supports_state:
             raise NotImplementedError(f"FMU {self.path.name} cannot get and set its state")
-        if self._api is None:
-            raise RuntimeError(f"unit {self.name!r} is not set up")
 
 
 def _quietly(fn, *args) -> None:
