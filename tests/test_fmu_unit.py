@@ -240,3 +240,19 @@ def _vr_values(unit: FmuUnit, vr: int, value: float):
     from ctypes import c_double, c_uint
 
     return (c_uint * 1)(vr), 1, (c_double * 1)(value)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_master_reports_an_fmu_failure_as_unit_error(built, version):
+    """An FMI error inside a run stops the master with UnitError(unit, time, FMI call)."""
+    execution = pytest.importorskip("cosim.execution")
+    from cosim.errors import UnitError
+    from cosim.system import SystemStructure
+
+    _, path = built("test_pi", version)
+    system = SystemStructure()
+    system.add(FmuUnit("pi", path), DT_NS, initial_inputs={"e": np.array([np.nan, 0.0])})
+    run = execution.Execution(system, 0, 10 * DT_NS)
+    with pytest.raises(UnitError, match=f"fmi{version}DoStep returned fmi{version}Error") as info:
+        run.run()
+    assert info.value.unit == "pi" and info.value.time_s == 0.0
