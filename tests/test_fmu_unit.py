@@ -256,3 +256,38 @@ def test_master_reports_an_fmu_failure_as_unit_error(built, version):
     with pytest.raises(UnitError, match=f"fmi{version}DoStep returned fmi{version}Error") as info:
         run.run()
     assert info.value.unit == "pi" and info.value.time_s == 0.0
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_start_time_off_grid_fires_the_next_grid_sample(built, version):
+    """Started at 2.5 ms, the first sample is t_3 = 3 ms, fired by doStep(2.5 ms, 1 ms)."""
+    step, path = built("test_pi", version)
+    unit = FmuUnit("pi", path, start_values={"e": [0.1, 0.2]})
+    try:
+        unit.setup({}, 2_500_000)
+        unit.start()
+        unit.do_step(2_500_000, DT_NS // 4)  # [2.5, 2.75) ms: no sample
+        assert np.array_equal(unit.get_outputs()["tau"], np.zeros(2))
+        unit.do_step(2_750_000, DT_NS)  # [2.75, 3.75) ms: t_3
+        y, _ = step.evaluate(np.array([0.1, 0.2]), np.zeros(2), step.default_parameters())
+        assert np.array_equal(unit.get_outputs()["tau"], y)
+    finally:
+        unit.end()
+
+
+@pytest.mark.parametrize("pi_unit", [2, 3], indirect=True)
+def test_accumulated_float_time_neither_skips_nor_repeats_samples(pi_unit):
+    """t advanced by repeated t += 1e-3 drifts off k * 1e-3; still one sample per step."""
+    step, unit = pi_unit
+    api, t, n = unit._fmi, 0.0, 5000
+    e = np.array([0.05, -0.03])
+    unit.set_inputs({"e": e})
+    unit.get_outputs()  # flushes the inputs
+    xi, p = np.zeros(2), step.default_parameters()
+    for _ in range(n):
+        api.do_step(t, 1e-3)
+        t += 1e-3
+    assert t != n * 1e-3  # the drift this test is about
+    for _ in range(n):
+        y, xi = step.evaluate(e, xi, p)
+    assert np.array_equal(unit.get_outputs()["tau"], y)
