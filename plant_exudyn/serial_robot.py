@@ -18,6 +18,7 @@ some Fc != 0.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
@@ -31,7 +32,7 @@ from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.lockstep import LockstepConfig, LockstepSolver
 from plant_exudyn.m20ia import M20iAParameters
-from plant_exudyn.poses import pose_to_transform, rot_x, rot_z, transform_to_pose
+from plant_exudyn.poses import matrix_to_euler_zyx, pose_to_transform, rot_x, rot_z
 
 _AXIS_NAMES = ("x", "y", "z")
 
@@ -75,6 +76,10 @@ class SerialRobotModel:
         return np.array([self.mbs.GetSensorValues(s) for s in self.com_sensors])
 
     def _rotation(self) -> np.ndarray:
+        return self.flange_rotation()
+
+    def flange_rotation(self) -> np.ndarray:
+        """Rotation of F_es in the world frame."""
         r6 = np.asarray(self.mbs.GetSensorValues(self.flange_sensor_rot)).reshape(3, 3)
         return r6 @ self.flange_in_link6
 
@@ -207,6 +212,7 @@ class SerialRobotUnit(Unit):
         self.model: SerialRobotModel | None = None
         self._stepper: LockstepSolver | None = None
         self._inputs = {"tau": np.zeros(6), "tau_d": np.zeros(6)}
+        self._outputs: dict[str, np.ndarray] | None = None
 
     def describe(self) -> UnitDescription:
         p = self.base_params
@@ -252,18 +258,18 @@ class SerialRobotUnit(Unit):
         mbs.Assemble()
         self._stepper = LockstepSolver(mbs, self.config)
         self._start_s = to_s(start_ns)
+        self._q_min, self._q_max = np.array(params.q_min), np.array(params.q_max)
+        self._qd_max = np.array(params.qd_max)
+        self._outputs = None
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
         for key, v in values.items():
-            arr = np.asarray(v, float).reshape(6)
-            if not np.all(np.isfinite(arr)):
-                raise RuntimeError(f"input {key} is not finite: {arr}")
-            self._inputs[key] = arr.copy()
-        self._apply_inputs()
+            self._inputs[key] = np.array(v, dtype=float).reshape(6)
 
     def start(self) -> None:
         self._apply_inputs()
         self._require().initialize(self._start_s)
+        self._outputs = self._compute_outputs()
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         stepper = self._require()
@@ -271,24 +277,35 @@ class SerialRobotUnit(Unit):
             raise RuntimeError(f"step from t = {to_s(t_ns)} s but the plant is at {stepper.time_s}")
         self._apply_inputs()
         stepper.advance(to_s(t_ns + dt_ns), self.substeps, to_s(dt_ns) / self.substeps)
-        model = self.model
-        assert model is not None
-        state = np.concatenate([model.q(), model.qd()])
-        if not np.all(np.isfinite(state)):
+        outputs = self._compute_outputs()
+        if not math.isfinite(float(outputs["q"].sum() + outputs["qd"].sum())):
+            state = np.concatenate([outputs["q"], outputs["qd"]])
             raise RuntimeError(f"non-finite robot state after the step: {state}")
+        self._outputs = outputs
 
     def get_outputs(self) -> dict[str, np.ndarray]:
-        model = self.model
-        if model is None:
+        if self.model is None:
             raise RuntimeError("get_outputs() before setup()")
-        q, qd, p = model.q(), model.qd(), model.params
-        over = np.any(q < np.array(p.q_min)) or np.any(q > np.array(p.q_max))
-        over = over or np.any(np.abs(qd) > np.array(p.qd_max))
+        if self._outputs is None:
+            self._outputs = self._compute_outputs()
+        return self._outputs
+
+    def _compute_outputs(self) -> dict[str, np.ndarray]:
+        """All outputs at the current state, computed once per step (fresh arrays)."""
+        model = self.model
+        assert model is not None
+        q, qd = model.q(), model.qd()
+        over = bool(np.any(q < self._q_min) or np.any(q > self._q_max))
+        over = over or bool(np.any(np.abs(qd) > self._qd_max))
+        rot = model.flange_rotation()
+        angles = matrix_to_euler_zyx(rot)
+        flange = np.asarray(model.mbs.GetSensorValues(model.flange_sensor_pos), dtype=float)
+        roller = np.asarray(model.mbs.GetSensorValues(model.roller_sensor_pos), dtype=float)
         return {
             "q": q,
             "qd": qd,
-            "ee_pose": transform_to_pose(model.flange_transform()),
-            "roller_pose": transform_to_pose(model.roller_transform()),
+            "ee_pose": np.concatenate([flange, angles]),
+            "roller_pose": np.concatenate([roller, angles]),
             "limit_violation": np.array([1.0 if over else 0.0]),
         }
 
@@ -304,10 +321,14 @@ class SerialRobotUnit(Unit):
         self._require().restore_state(solver_state)
         self._inputs = {k: v.copy() for k, v in inputs.items()}
         self._apply_inputs()
+        self._outputs = self._compute_outputs()
 
     def _apply_inputs(self) -> None:
         if self.model is not None:
             force = self._inputs["tau"] - self._inputs["tau_d"]
+            if not math.isfinite(float(force.sum())):
+                bad = [k for k in ("tau", "tau_d") if not np.all(np.isfinite(self._inputs[k]))]
+                raise RuntimeError(f"input {bad[0]} is not finite: {self._inputs[bad[0]]}")
             self.model.mbs.SetObjectParameter(self.model.tree, "jointForceVector", force)
 
     def _require(self) -> LockstepSolver:

@@ -105,8 +105,9 @@ def test_substeps_converge_at_fourth_order():
 def test_nan_torque_raises_a_clear_error():
     unit = _unit()
     unit.start()
+    unit.set_inputs({"tau": np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])})
     with pytest.raises(RuntimeError, match="tau is not finite"):
-        unit.set_inputs({"tau": np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])})
+        unit.do_step(0, 1_000_000)  # checked once per step, where the torque is applied
 
 
 def test_outputs_poses_and_limit_flag():
