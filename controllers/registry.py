@@ -1,6 +1,6 @@
 """Name -> factory of every exportable step function (`cosim export NAME`).
 
-Factories are imported lazily, so a missing optional piece does not break the others.
+Factories are imported lazily: `cosim export smc` does not build the others.
 Each factory takes keyword overrides of its defaults and returns a StepFunction.
 """
 
@@ -14,6 +14,7 @@ from controllers.spec import StepFunction
 _FACTORIES: dict[str, tuple[str, str]] = {
     "smc": ("controllers.smc", "make_serial_smc"),
     "akf": ("controllers.akf", "make_akf"),
+    "pid": ("controllers.pid", "make_pid"),
 }
 
 
@@ -31,11 +32,5 @@ def factory(name: str) -> Callable[..., StepFunction]:
 
 
 def available() -> dict[str, Callable[..., StepFunction]]:
-    """Factories whose modules import (for tests that cover every controller)."""
-    out = {}
-    for name in names():
-        try:
-            out[name] = factory(name)
-        except (ImportError, AttributeError):
-            continue
-    return out
+    """Every factory (tests cover each one); an import error of one is a bug and propagates."""
+    return {name: factory(name) for name in names()}
