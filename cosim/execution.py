@@ -52,6 +52,7 @@ class _Slot:
     sources: list[tuple[str, _Slot, str, bool]] = field(default_factory=list)
     steps: int = 0
     feedthrough: bool = True
+    period_ns: int = 0
 
     def value(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
         if self.out_time > t_ns:  # stepped past t (no feedthrough): its value at t is the last
@@ -82,7 +83,7 @@ class Execution:
         self.order = step_order(system)
         self.now_ns = start_ns
         self._slots = {
-            n: _Slot(n, e, start_ns, feedthrough=e.description.feedthrough)
+            n: _Slot(n, e, start_ns, feedthrough=e.description.feedthrough, period_ns=e.period_ns)
             for n in self.order
             for e in (system.units[n],)
         }
@@ -133,30 +134,43 @@ class Execution:
 
     def _loop(self) -> None:
         slots = [self._slots[n] for n in self.order]
+        observers = self.observers
         t = self.start_ns
-        while t < self.stop_ns:
-            self.now_ns = t
-            for slot in slots:
-                if slot.next_ns == t:
-                    self._guard(slot, t, self._step, slot, t)
-            for obs in self.observers:
-                obs.observe(t, self)
-            if self.on_instant is not None:
-                self.on_instant(t)
-            t = min(s.next_ns for s in slots)
+        slot = slots[0]
+        try:
+            while t < self.stop_ns:
+                self.now_ns = t
+                for slot in slots:
+                    if slot.next_ns == t:
+                        self._step(slot, t)
+                for obs in observers:
+                    obs.observe(t, self)
+                if self.on_instant is not None:
+                    self.on_instant(t)
+                t = min([s.next_ns for s in slots])
+        except UnitError:
+            raise
+        except Exception as e:  # the unit that was stepping at t failed
+            raise UnitError(slot.name, to_s(t), f"{type(e).__name__}: {e}") from e
         self.now_ns = self.stop_ns
-        for obs in self.observers:
+        for obs in observers:
             obs.observe(self.stop_ns, self)
 
     def _step(self, slot: _Slot, t: int) -> None:
         unit = slot.entry.unit
         if slot.sources:
-            unit.set_inputs({dst: src.value(sp, t, d) for dst, src, sp, d in slot.sources})
-        dt = slot.entry.period_ns
+            values = {}
+            for dst, src, port, delayed in slot.sources:
+                if src.out_time > t or (delayed and src.out_time == t and src.feedthrough):
+                    values[dst] = src.prev_outputs[port]
+                else:
+                    values[dst] = src.outputs[port]
+            unit.set_inputs(values)
+        dt = slot.period_ns
         unit.do_step(t, dt)
         slot.prev_outputs, slot.prev_time = slot.outputs, slot.out_time
         slot.outputs = unit.get_outputs()
-        slot.out_time = t if slot.entry.description.feedthrough else t + dt
+        slot.out_time = t if slot.feedthrough else t + dt
         slot.steps += 1
         slot.next_ns = t + dt
 

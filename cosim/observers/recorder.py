@@ -2,7 +2,9 @@
 
 Header `time,<unit>.<port>[1],...` (FMI cross-check style; scalars without index). Values are
 written with Python's shortest round-trip repr, so a CSV read back is bit-identical and two runs
-of the same scenario give byte-identical files. Non-finite values stop the run, naming the unit.
+of the same scenario give byte-identical files. Rows are buffered (512 rows or 1 s) and always
+written out when the run ends, also after a failure. Non-finite values stop the run, naming
+the unit.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ class CsvRecorder:
         self.rows = 0
         self._next_ns = 0
         self._file: TextIO | None = None
+        self._lines: list[str] = []
         self._last_flush = 0.0
 
     def header(self, execution: Execution) -> list[str]:
@@ -61,18 +64,24 @@ class CsvRecorder:
             self._next_ns += self.period_ns
         parts = [execution.value(u, p) for u, p in self.signals]
         row = np.concatenate(parts).tolist() if parts else []
-        if not all(map(math.isfinite, row)):
-            self._write(t_ns, row)
-            self._report_non_finite(execution, parts)
-        self._write(t_ns, row)
-
-    def _write(self, t_ns: int, row: list[float]) -> None:
-        assert self._file is not None
-        self._file.write(format_time(t_ns) + "," + ",".join(map(repr, row)) + "\n")
+        self._lines.append(format_time(t_ns) + "," + ",".join(map(repr, row)))
         self.rows += 1
-        if self.rows % 256 == 0 and time.monotonic() - self._last_flush > 1.0:
-            self._file.flush()
-            self._last_flush = time.monotonic()
+        if not all(map(math.isfinite, row)):
+            self._flush()
+            self._report_non_finite(execution, parts)
+        if len(self._lines) >= 512 or time.monotonic() - self._last_flush > 1.0:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Write the buffered rows (few large writes instead of one per row)."""
+        if not self._lines or self._file is None:
+            return
+        self._file.write("\n".join(self._lines) + "\n")
+        self._lines.clear()
+        now = time.monotonic()
+        if now - self._last_flush > 1.0:
+            self._file.flush()  # a crash or a kill leaves at most ~1 s of rows unwritten
+            self._last_flush = now
 
     def _report_non_finite(self, execution: Execution, parts: list[np.ndarray]) -> None:
         for (unit, port), value in zip(self.signals, parts, strict=True):
@@ -82,5 +91,6 @@ class CsvRecorder:
 
     def finish(self, execution: Execution, error: BaseException | None) -> None:
         if self._file is not None:
+            self._flush()
             self._file.close()
             self._file = None
