@@ -28,5 +28,5 @@ def test_scenario_smoke_run(path, tmp_path):
     result = run_plan(plan, tmp_path, progress=False, stop_ns=stop)
     rec = read_csv(result.csv)
     assert len(rec) > 1 and rec.time[-1] == pytest.approx(stop / 1e9)
-    for name in rec.names():
+    for name in rec.names:
         assert np.all(np.isfinite(rec.signal(name))), name
