@@ -12,6 +12,7 @@ EXAMPLES = """examples:
   cosim run scenarios/serial_smc.yaml             run a scenario, results in results/serial_smc/
   cosim run scenarios/serial_smc.yaml --stop 2s   a shorter run of the same scenario
   cosim validate scenarios/*.yaml                 check scenarios without running them
+  cosim run scenarios/pbvs_case1.yaml             a comparison: every variant, then the tables
   cosim export smc --fmi 2 -o out/                standalone FMI 2.0 co-simulation FMU
   cosim export smc --fmi 3 -o out/                the same controller as FMI 3.0
   cosim list                                      controllers and unit kinds
@@ -39,6 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", type=Path, help="results folder (default results/<name>)")
     r.add_argument("--stop", help="override the stop time, e.g. '2 s'")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    r.add_argument("--variant", help="of a comparison scenario, run only this variant")
     v = sub.add_parser(
         "validate",
         help="check scenarios without running them",
@@ -70,6 +72,15 @@ def _run(args: argparse.Namespace) -> int:
     plan = plan_scenario(args.scenario)
     stop = parse_duration(args.stop) if args.stop else None
     folder = args.output or Path("results") / plan.scenario.name
+    if plan.variants and args.variant is None:
+        return _compare(plan, folder, not args.quiet, stop)
+    if args.variant is not None:
+        if args.variant not in plan.variants:
+            known = ", ".join(plan.variants) or "none (no compare section)"
+            raise KeyError(f"no variant {args.variant!r}; variants: {known}")
+        from cosim.compare import slug
+
+        plan, folder = plan.variants[args.variant], folder / slug(args.variant)
     result = run_plan(plan, folder, progress=not args.quiet, stop_ns=stop)
     print(f"results: {result.folder}/")
     print(
@@ -81,6 +92,16 @@ def _run(args: argparse.Namespace) -> int:
         print(md.read_text().rstrip())
     for png in result.plots:
         print(f"plot: {png}")
+    return 0
+
+
+def _compare(plan, folder: Path, progress: bool, stop: int | None) -> int:
+    from cosim.compare import run_comparison
+
+    results = run_comparison(plan, folder, progress=progress, stop_ns=stop)
+    for name, r in results.items():
+        print(f"{name}: {r.folder}/ ({r.real_time_factor:.1f}x real time)")
+    print((folder / "comparison.md").read_text().rstrip())
     return 0
 
 
@@ -96,7 +117,8 @@ def _validate(args: argparse.Namespace) -> int:
             print(f"{path}: INVALID\n{e}", file=sys.stderr)
             continue
         n_units, n_conn = len(plan.system.units), len(plan.system.connections)
-        print(f"{path}: ok ({n_units} units, {n_conn} connections)")
+        extra = f", {len(plan.variants)} variants" if plan.variants else ""
+        print(f"{path}: ok ({n_units} units, {n_conn} connections{extra})")
     return 1 if failed else 0
 
 

@@ -32,15 +32,29 @@ class Plan:
     system: SystemStructure
     record: list[tuple[str, str]] = field(default_factory=list)
     record_period_ns: int = 0
+    variants: dict[str, Plan] = field(default_factory=dict)  # compare: name -> plan
 
 
 def plan_scenario(path: str | Path) -> Plan:
-    """Load, check and wire a scenario file; raise ScenarioError with every problem found."""
+    """Load, check and wire a scenario file; raise ScenarioError with every problem found.
+
+    A scenario with a `compare:` section is checked with every variant applied too, so a bad
+    variant is reported before anything runs (see cosim.compare)."""
     path = Path(path)
     scenario, data, problems = load_scenario(path)
-    system = SystemStructure()
     if problems:  # schema problems first: wiring a half-parsed file would only add noise
         raise ScenarioError(problems)
+    plan = wire(scenario, data, path, problems)
+    if scenario.compare is not None:
+        from cosim.compare import plan_variants
+
+        plan.variants = plan_variants(plan)
+    return plan
+
+
+def wire(scenario: Scenario, data: dict, path: Path, problems: Problems) -> Plan:
+    """Units, connections and recording of a schema-checked scenario (ScenarioError if wrong)."""
+    system = SystemStructure()
     _check_time(scenario, problems)
     for name, cfg in scenario.units.items():
         _add_unit(system, name, cfg, scenario, path.parent, problems)

@@ -82,6 +82,13 @@ class PlotConfig:
 
 
 @dataclass
+class CompareConfig:
+    variants: dict[str, dict[str, Any]] = field(default_factory=dict)  # name -> overrides
+    tables: list[str] = field(default_factory=list)  # metric names tabulated across variants
+    plots: list[str] = field(default_factory=list)  # plot names overlaid across variants
+
+
+@dataclass
 class Scenario:
     name: str = ""  # results go to results/<name>/
     description: str = ""
@@ -93,3 +100,4 @@ class Scenario:
     record: RecordConfig = field(default_factory=RecordConfig)
     metrics: dict[str, MetricConfig] = field(default_factory=dict)
     plots: dict[str, PlotConfig] = field(default_factory=dict)
+    compare: CompareConfig | None = None  # run variants and compare them (cosim.compare)
