@@ -115,7 +115,7 @@ class Table(BuiltinUnit):
         if t <= self.t[0] or t >= self.t[-1]:
             y = self.data[0] if t <= self.t[0] else self.data[-1]
             return {"y": y.copy(), "y_dot": np.zeros_like(y), "y_ddot": np.zeros_like(y)}
-        y = self.data[k] + slope * (t - t0)
+        y = self.data[k].copy() if t == t0 else self.data[k] + slope * (t - t0)  # exact at nodes
         return {"y": y, "y_dot": slope, "y_ddot": np.zeros_like(y)}
 
 
