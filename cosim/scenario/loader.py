@@ -58,24 +58,26 @@ def _mark(value: Any, path: tuple, origin: dict, file: str) -> None:
 
 
 def resolve(path: Path, chain: tuple[Path, ...] = ()) -> tuple[dict, dict]:
-    """The merged mapping of a scenario and its `extends` chain, plus the key origins."""
-    path = path.resolve()
-    if path in chain:
-        names = " -> ".join(p.name for p in chain + (path,))
-        raise ScenarioError([Problem(str(path), "extends", f"circular extends: {names}")])
+    """The merged mapping of a scenario and its `extends` chain, plus the key origins.
+
+    Files are named as the user gave them (parents relative to the file that extends them)."""
+    shown, real = str(path), path.resolve()
+    if real in chain:
+        names = " -> ".join(p.name for p in chain + (real,))
+        raise ScenarioError([Problem(shown, "extends", f"circular extends: {names}")])
     data = read_yaml(path)
     origin: dict = {}
     parent = data.get("extends")
     if isinstance(parent, str):
-        ppath = (path.parent / parent).resolve()
+        ppath = path.parent / parent
         if not ppath.exists():
-            raise ScenarioError([Problem(str(path), "extends", f"no such file: {parent}")])
-        base, origin = resolve(ppath, chain + (path,))
+            raise ScenarioError([Problem(shown, "extends", f"no such file: {parent}")])
+        base, origin = resolve(ppath, chain + (real,))
         own = {k: v for k, v in data.items() if k != "extends"}
-        merged = merge(base, own, (), origin, str(path))
+        merged = merge(base, own, (), origin, shown)
         merged["extends"] = parent
         return merged, origin
-    _mark(data, (), origin, str(path))
+    _mark(data, (), origin, shown)
     return data, origin
 
 
