@@ -43,7 +43,8 @@ def lumped_uncertainty(rec, scale: float, tau_d: np.ndarray) -> np.ndarray:
             0.5 * amp * np.cos(0.5 * t),
             -0.25 * amp * np.sin(0.5 * t),
         )
-        full = np.ravel(dyn.inverse_dynamics(q, qd, qdd)) + np.ravel(dyn.friction(qd))
+        full = np.array(dyn.inverse_dynamics(q, qd, qdd)).ravel()
+        full += np.array(dyn.friction(qd)).ravel()
         d = np.maximum(d, (1.0 - scale) * np.abs(full))
     return d + tau_d
 
