@@ -7,6 +7,8 @@ another convention (eq. 5.1 belongs to X-Y-Z), it converts explicitly through th
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -32,10 +34,9 @@ def euler_zyx_to_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
 
 def matrix_to_euler_zyx(r: np.ndarray) -> np.ndarray:
     """Inverse of euler_zyx_to_matrix, beta in [-pi/2, pi/2]; [alpha, beta, gamma]."""
-    beta = np.arctan2(-r[2, 0], np.hypot(r[0, 0], r[1, 0]))
-    alpha = np.arctan2(r[1, 0], r[0, 0])
-    gamma = np.arctan2(r[2, 1], r[2, 2])
-    return np.array([alpha, beta, gamma])
+    (r00, _, _), (r10, _, _), (r20, r21, r22) = r.tolist()  # plain floats: cheap scalar math
+    beta = math.atan2(-r20, math.hypot(r00, r10))
+    return np.array([math.atan2(r10, r00), beta, math.atan2(r21, r22)])
 
 
 def pose_to_transform(pose: np.ndarray) -> np.ndarray:

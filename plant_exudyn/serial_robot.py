@@ -258,7 +258,8 @@ class SerialRobotUnit(Unit):
         mbs.Assemble()
         self._stepper = LockstepSolver(mbs, self.config)
         self._start_s = to_s(start_ns)
-        self._q_min, self._q_max = np.array(params.q_min), np.array(params.q_max)
+        q_min, q_max = np.array(params.q_min), np.array(params.q_max)
+        self._q_mid, self._q_half = 0.5 * (q_max + q_min), 0.5 * (q_max - q_min)
         self._qd_max = np.array(params.qd_max)
         self._outputs = None
 
@@ -295,8 +296,8 @@ class SerialRobotUnit(Unit):
         model = self.model
         assert model is not None
         q, qd = model.q(), model.qd()
-        over = bool(np.any(q < self._q_min) or np.any(q > self._q_max))
-        over = over or bool(np.any(np.abs(qd) > self._qd_max))
+        over = bool((np.abs(q - self._q_mid) > self._q_half).any())
+        over = over or bool((np.abs(qd) > self._qd_max).any())
         rot = model.flange_rotation()
         angles = matrix_to_euler_zyx(rot)
         flange = np.asarray(model.mbs.GetSensorValues(model.flange_sensor_pos), dtype=float)

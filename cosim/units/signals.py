@@ -47,11 +47,18 @@ class Sinusoid(BuiltinUnit):
             kind="sinusoid",
         )
 
-    def compute(self, t: float) -> dict[str, np.ndarray]:
+    def configure(self) -> None:
         a, w = self.params["amplitude"], self.params["omega"]
-        arg = w * t + self.params["phase"]
-        s, c = np.sin(arg), np.cos(arg)
-        return {"y": self.params["offset"] + a * s, "y_dot": a * w * c, "y_ddot": -a * w * w * s}
+        self._aw, self._aw2 = a * w, -a * w * w
+
+    def compute(self, t: float) -> dict[str, np.ndarray]:
+        arg = self.params["omega"] * t + self.params["phase"]
+        s = np.sin(arg)
+        return {
+            "y": self.params["offset"] + self.params["amplitude"] * s,
+            "y_dot": self._aw * np.cos(arg),
+            "y_ddot": self._aw2 * s,
+        }
 
 
 class FourierSeries(BuiltinUnit):
