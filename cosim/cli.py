@@ -11,6 +11,7 @@ from cosim.errors import CosimError, ScenarioError
 EXAMPLES = """examples:
   cosim run scenarios/serial_smc.yaml             run a scenario, results in results/serial_smc/
   cosim run scenarios/serial_smc.yaml --stop 2s   a shorter run of the same scenario
+  cosim run scenarios/serial_smc.yaml --realtime  paced to the wall clock, overruns reported
   cosim validate scenarios/*.yaml                 check scenarios without running them
   cosim run scenarios/pbvs_case1.yaml             a comparison: every variant, then the tables
   cosim export smc --fmi 2 -o out/                standalone FMI 2.0 co-simulation FMU
@@ -41,6 +42,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--stop", help="override the stop time, e.g. '2 s'")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     r.add_argument("--variant", help="of a comparison scenario, run only this variant")
+    r.add_argument(
+        "--realtime",
+        nargs="?",
+        const=1.0,
+        type=float,
+        metavar="FACTOR",
+        help="pace to the wall clock (hardware in the loop); FACTOR 2 = twice real time",
+    )
     v = sub.add_parser(
         "validate",
         help="check scenarios without running them",
@@ -81,8 +90,14 @@ def _run(args: argparse.Namespace) -> int:
         from cosim.compare import slug
 
         plan, folder = plan.variants[args.variant], folder / slug(args.variant)
-    result = run_plan(plan, folder, progress=not args.quiet, stop_ns=stop)
+    result = run_plan(plan, folder, progress=not args.quiet, stop_ns=stop, realtime=args.realtime)
     print(f"results: {result.folder}/")
+    if result.overruns is not None:
+        o = result.overruns
+        print(
+            f"real-time pacing x{args.realtime:g}: {o['overruns']} overruns of {o['instants']} "
+            f"instants, worst {o['worst_lateness_s'] * 1e3:.2f} ms late"
+        )
     print(
         f"simulated {result.sim_s:g} s in {result.wall_s:.2f} s "
         f"({result.real_time_factor:.1f}x real time)"

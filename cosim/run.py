@@ -34,14 +34,24 @@ class RunResult:
     sim_s: float
     metrics: dict = field(default_factory=dict)
     plots: list[Path] = field(default_factory=list)
+    overruns: dict | None = None  # real-time pacing statistics, if paced
 
     @property
     def real_time_factor(self) -> float:
         return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
 
 
-def run_plan(plan: Plan, folder: Path, progress: bool = True, stop_ns: int | None = None):
-    """Run `plan` into `folder`; on a unit failure the CSV and a failed manifest stay."""
+def run_plan(
+    plan: Plan,
+    folder: Path,
+    progress: bool = True,
+    stop_ns: int | None = None,
+    realtime: float | None = None,
+):
+    """Run `plan` into `folder`; on a unit failure the CSV and a failed manifest stay.
+
+    `realtime` paces the run to the wall clock at that factor (1.0 = real time) and records
+    overrun statistics in the manifest; the numbers are the same as without pacing."""
     folder.mkdir(parents=True, exist_ok=True)
     csv = folder / "timeseries.csv"
     s = plan.scenario
@@ -50,6 +60,12 @@ def run_plan(plan: Plan, folder: Path, progress: bool = True, stop_ns: int | Non
     observers: list = [recorder]
     if progress:
         observers.append(Progress(label=f"[{s.name}] "))
+    pacer = None
+    if realtime is not None:
+        from cosim.observers.pacer import RealTimePacer
+
+        pacer = RealTimePacer(realtime)
+        observers.append(pacer)
     execution = Execution(plan.system, s.time.start, stop, observers)
     manifest = _manifest(plan, stop)
     _write_json(folder / "manifest.json", manifest)
@@ -59,6 +75,8 @@ def run_plan(plan: Plan, folder: Path, progress: bool = True, stop_ns: int | Non
     except BaseException as e:
         manifest.update(status="failed", error=str(e), wall_time_s=time.perf_counter() - t0)
         manifest["rows_recorded"] = recorder.rows
+        if pacer is not None:
+            manifest["realtime"] = {"factor": realtime, **pacer.stats.as_dict()}
         _write_json(folder / "manifest.json", manifest)
         _analyse_partial(plan, csv, folder)
         raise
@@ -74,6 +92,9 @@ def run_plan(plan: Plan, folder: Path, progress: bool = True, stop_ns: int | Non
         fmus=_fmu_hashes(plan),
         outputs=sorted(p.name for p in folder.iterdir() if p.name != "manifest.json"),
     )
+    if pacer is not None:
+        manifest["realtime"] = {"factor": realtime, **pacer.stats.as_dict()}
+        result.overruns = pacer.stats.as_dict()
     _write_json(folder / "manifest.json", manifest)
     return result
 
