@@ -12,8 +12,16 @@ Choices the thesis leaves open, stated once:
   contribute their diagonals). A diagonal Q with non-negative entries is what the thesis' rule
   "set the diagonal elements to their absolute values" can guarantee to be positive
   (semi-)definite, and it keeps the window at 24 numbers per sample instead of 300.
-- The absolute value is applied to the result of each recursion step and that rectified value
-  is the Q_{k-1} of the next step: q_k = |q_{k-1} + increment_k| elementwise.
+- Where the absolute value acts (`q_rule`):
+  'recursion' (default): on the result of each recursion step, and that rectified value is the
+  Q_{k-1} of the next step: q_k = |q_{k-1} + increment_k|. Every rectification stays in the
+  sum for good, so Q ratchets upwards after transients (start-up, a speed step) and forgets
+  them only slowly.
+  'estimate': eq. 3.15 runs on the unrectified estimate (then it is exactly the windowed
+  Myers-Tapley estimate, the identity eq. 3.15 is derived from), and the filter uses its
+  absolute values: Q = |q_k|. A transient leaves Q after N samples. Its sampling noise is
+  ~sqrt(2/(N-1)) times the terms that cancel in it, so it needs a longer window (N ~ 80 at
+  29 Hz; at N <= 40 the rectified noise can feed back into the gain and grow).
 - Window start: the window buffer is filled with N virtual predict-only samples under Q0
   (zeta = 0, Delta = A P A^T - P_pred = -Q0). Their Myers-Tapley estimate is exactly Q0, so Q
   starts at Q0 and, once N real samples have passed, equals the windowed estimate of eq. 3.15.
@@ -52,6 +60,7 @@ Q0_DIAG = tuple(
 )
 P0_DIAG = S_DIAG + tuple(_SI.tolist())
 WINDOW = 20
+Q_RULES = ("recursion", "estimate")
 
 
 def state_layout(window: int) -> dict[str, slice]:
@@ -80,11 +89,16 @@ def make_akf(
     s_diag: Sequence[float] = S_DIAG,
     q0_diag: Sequence[float] = Q0_DIAG,
     p0_diag: Sequence[float] = P0_DIAG,
+    q_rule: str = "recursion",
 ) -> StepFunction:
-    """The AKF as a StepFunction; `window` (N >= 2) sizes the state, the rest are defaults."""
+    """The AKF as a StepFunction; `window` (N >= 2) sizes the state and `q_rule` says where the
+    absolute value of Q's diagonal acts (module docstring); the rest are parameter defaults."""
     n = int(window)
     if n < 2:
         raise ValueError(f"akf: window N must be >= 2 (eq. 3.15 divides by N - 1), got {window}")
+    if q_rule not in Q_RULES:
+        raise ValueError(f"akf: q_rule must be one of {Q_RULES}, got {q_rule!r}")
+    rectify_state = q_rule == "recursion"
     lay = state_layout(n)
     nx = lay["delta"].stop
     u, xi = ca.SX.sym("u", 7), ca.SX.sym("xi", nx)
@@ -96,6 +110,7 @@ def make_akf(
     psi = xi[lay["psi"]]
     pk = ca.reshape(xi[lay["P"]], 12, 12)
     q, zbar = xi[lay["q"]], xi[lay["zbar"]]
+    q_used = q if rectify_state else ca.fabs(q)  # diagonal of the Q_{k-1} of eq. 3.7
     zeta_buf = ca.reshape(xi[lay["zeta"]], 12, n)
     delta_buf = ca.reshape(xi[lay["delta"]], 12, n)
 
@@ -106,7 +121,7 @@ def make_akf(
     # Prediction, eqs. 3.6-3.7.
     psi_pred = a @ psi
     apa = a @ pk @ a.T
-    p_pred = apa + ca.diag(q)
+    p_pred = apa + ca.diag(q_used)
     # Update, eqs. 3.9-3.11, with the angle part of the innovation wrapped.
     e = z - h @ psi_pred
     e = ca.vertcat(e[0:3], _wrap(e[3:6]))
@@ -125,7 +140,7 @@ def make_akf(
         + (n - 1) / n * (delta_old - delta)
         + (zeta - zeta_old) ** 2 / n
     ) / (n - 1)
-    q_upd = ca.fabs(q + incr)
+    q_upd = ca.fabs(q + incr) if rectify_state else q + incr
     zeta_buf_upd = ca.horzcat(zeta_buf[:, 1:], zeta)
     delta_buf_upd = ca.horzcat(delta_buf[:, 1:], delta)
 
@@ -139,7 +154,8 @@ def make_akf(
     xi_next = ca.if_else(flag > 0.5, running, ca.if_else(valid > 0.5, first, xi))
 
     psi_next = xi_next[lay["psi"]]
-    q_out = ca.if_else(xi_next[0] > 0.5, xi_next[lay["q"]], q0)
+    q_next = xi_next[lay["q"]] if rectify_state else ca.fabs(xi_next[lay["q"]])
+    q_out = ca.if_else(xi_next[0] > 0.5, q_next, q0)
     y = ca.vertcat(psi_next, q_out)
     fun = ca.Function("akf", [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"])
 
@@ -156,7 +172,7 @@ def make_akf(
     outputs = (
         Port("pose", 6, "", "filtered pose (m, rad)"),
         Port("rate", 6, "", "filtered rate (m/s, rad/s)"),
-        Port("q_diag", 12, "", "current diagonal of the process covariance Q"),
+        Port("q_diag", 12, "", "diagonal of the process covariance Q the next step uses"),
     )
     parameters = (
         Port("dt", 1, "s", "sampling interval T of A (eq. 3.6)", (float(dt),)),
@@ -168,7 +184,10 @@ def make_akf(
     initial[lay["q"]] = vec(q0_diag, 12, "q0_diag")
     return StepFunction(
         name="akf",
-        description=f"adaptive Kalman filter of a 6D pose, window N = {n} (thesis eqs. 3.5-3.15)",
+        description=(
+            f"adaptive Kalman filter of a 6D pose, window N = {n}, |Q| rule {q_rule!r} "
+            "(thesis eqs. 3.5-3.15)"
+        ),
         function=fun,
         inputs=inputs,
         outputs=outputs,

@@ -11,6 +11,8 @@ Ports, for every target T of `targets`:
              T_valid[1]   1 if this frame measured T, 0 if not (then T_pose holds the last
                           valid value, or zeros before the first one)
              T_used[1]    number of reflectors used
+             T_truth[6]   the true pose in `report_frame`, noise-free and always valid: the
+                          reference to compare T_pose (and filters of it) with, in one frame
              T_rel[6], T_rel_valid[1]   only when `base_target` is tracked and T is not it:
                           T's pose in the base target's frame, ^bT = (^sT_b)^-1 ^sT_T
     parameters seed[1] (of the numpy Generator), pixel_noise[1] (px, standard deviation)
@@ -26,7 +28,7 @@ import numpy as np
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.ctrack import CTrackSensor, Frame, SensorPlacement, WorkingVolume
 from plant_exudyn.photogrammetry import CameraConfig
-from plant_exudyn.poses import transform_to_pose
+from plant_exudyn.poses import pose_to_transform, transform_to_pose
 from plant_exudyn.reflectors import ReflectorTarget, default_target
 
 REPORT_FRAMES = ("sensor", "world")
@@ -107,6 +109,7 @@ class PhotogrammetryUnit(Unit):
             outs.append(Port(f"{t}_pose", 6, "", f"measured pose of {t} in F_{self.report_frame}"))
             outs.append(Port(f"{t}_valid", 1, "", f"1 if {t} was measured in this frame"))
             outs.append(Port(f"{t}_used", 1, "", f"reflectors of {t} used in this frame"))
+            outs.append(Port(f"{t}_truth", 6, "", f"true pose of {t} in F_{self.report_frame}"))
         for t in self.others:
             outs.append(Port(f"{t}_rel", 6, "", f"measured pose of {t} in the {self.base} frame"))
             outs.append(Port(f"{t}_rel_valid", 1, "", f"1 if {t} and {self.base} were measured"))
@@ -160,6 +163,9 @@ class PhotogrammetryUnit(Unit):
         frames = self.sensor.measure(true, self.rng, self.pixel_noise, hidden)
         out = self._outputs
         for t, fr in frames.items():
+            out[f"{t}_truth"] = self._report(
+                self.sensor.sensor_from_world @ pose_to_transform(true[t])
+            )
             out[f"{t}_valid"] = np.array([float(fr.valid)])
             out[f"{t}_used"] = np.array([float(fr.n_used)])
             if fr.valid:

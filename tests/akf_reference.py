@@ -4,7 +4,9 @@ It shares no code with controllers/akf.py: full 12x12 matrices, Python lists for
 eq. 3.15 evaluated with full outer products and full Delta matrices, then Q projected onto its
 diagonal with absolute values (the documented choices of the CasADi filter: filtered-state
 zeta of eq. 3.12, window primed with N predict-only samples under Q0, predict-only and no
-adaptation on invalid samples, Euler angles wrapped to [-pi, pi)).
+adaptation on invalid samples, Euler angles wrapped to [-pi, pi)). `q_rule` 'recursion' feeds
+the rectified Q back into eq. 3.15; 'estimate' carries eq. 3.15 on the unrectified estimate and
+rectifies only the Q the filter uses.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ def myers_tapley(zetas: list[np.ndarray], deltas: list[np.ndarray]) -> np.ndarra
 class AkfReference:
     """Step by step: `step(z, valid)` -> (pose, rate, q_diag), like the StepFunction's y."""
 
-    def __init__(self, window, dt, s_diag, q0_diag, p0_diag):
+    def __init__(self, window, dt, s_diag, q0_diag, p0_diag, q_rule="recursion"):
         self.n = int(window)
+        self.feed_back_rectified = q_rule == "recursion"
         self.a = np.eye(12)
         self.a[:6, 6:] = dt * np.eye(6)  # A_{i,i+6} = T (after eq. 3.7)
         self.h = np.hstack([np.eye(6), np.zeros((6, 6))])  # H = [I 0] (eq. 3.8)
@@ -41,7 +44,8 @@ class AkfReference:
         self.started = False
         self.psi = np.zeros(12)
         self.p = np.zeros((12, 12))
-        self.q = self.q0.copy()
+        self.q = self.q0.copy()  # the Q eq. 3.7 uses
+        self.q_est = self.q0.copy()  # the Q_{k-1} eq. 3.15 adds to
         self.zbar = np.zeros(12)
         self.zetas: list[np.ndarray] = []
         self.deltas: list[np.ndarray] = []
@@ -64,6 +68,7 @@ class AkfReference:
         self.psi = np.concatenate([z[:3], wrap(z[3:]), np.zeros(6)])
         self.p = self.p0.copy()
         self.q = self.q0.copy()
+        self.q_est = self.q0.copy()
         self.zbar = np.zeros(12)
         # N virtual predict-only samples: zeta = 0, Delta = A P A^T - (A P A^T + Q0) = -Q0.
         self.zetas = [np.zeros(12) for _ in range(self.n)]
@@ -86,13 +91,14 @@ class AkfReference:
         z_old, d_old = self.zetas.pop(0), self.deltas.pop(0)
         zbar = self.zbar + (zeta - z_old) / n  # eq. 3.14
         dz, do = zeta - zbar, z_old - zbar
-        q = self.q + (
+        q = self.q_est + (
             np.outer(dz, dz)
             - np.outer(do, do)
             + (n - 1) / n * (d_old - delta)
             + np.outer(zeta - z_old, zeta - z_old) / n
         ) / (n - 1)  # eq. 3.15
         self.q = np.diag(np.abs(np.diag(q)))
+        self.q_est = self.q if self.feed_back_rectified else q
         self.zetas.append(zeta)
         self.deltas.append(delta)
         self.psi, self.p, self.zbar = psi, p, zbar

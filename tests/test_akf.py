@@ -66,13 +66,13 @@ def static_s(sensor) -> np.ndarray:
     return np.var(np.array(poses), axis=0)
 
 
-def tuned(s_diag, window=20):
+def tuned(s_diag, window=20, q_rule="recursion"):
     """The AKF with S = s_diag and Q0 scaled per axis like S relative to the thesis values."""
     scale = np.asarray(s_diag) / np.array(S_DIAG)
     q0 = np.array(Q0_DIAG) * np.tile(scale, 2)
     p0 = np.concatenate([s_diag, [1e-6] * 3, [3e-4] * 3])
-    step = make_akf(window=window, s_diag=s_diag, q0_diag=q0, p0_diag=p0)
-    ref = AkfReference(window, DT, s_diag, q0, p0)
+    step = make_akf(window=window, s_diag=s_diag, q0_diag=q0, p0_diag=p0, q_rule=q_rule)
+    ref = AkfReference(window, DT, s_diag, q0, p0, q_rule)
     return step, ref
 
 
@@ -100,9 +100,11 @@ def test_default_build_is_dense_and_moderate():
     assert step.n_x < 1000
     with pytest.raises(ValueError, match="window"):
         make_akf(window=1)
+    with pytest.raises(ValueError, match="q_rule"):
+        make_akf(q_rule="clip")
 
 
-@pytest.mark.parametrize("which", ["thesis", "static"])
+@pytest.mark.parametrize("which", ["thesis", "static", "estimate"])
 def test_agrees_with_numpy_reference(sensor, static_s, which):
     truth, meas = record(sensor, 6.0)
     valid = np.ones(len(meas))
@@ -111,11 +113,13 @@ def test_agrees_with_numpy_reference(sensor, static_s, which):
         step = make_akf()
         ref = AkfReference(20, DT, S_DIAG, Q0_DIAG, step.parameters[3].start)
     else:
-        step, ref = tuned(static_s)
+        step, ref = tuned(static_s, q_rule="recursion" if which == "static" else "estimate")
     ys = run(step, meas, valid)
     ry = np.array([np.concatenate(ref.step(z, v > 0.5)) for z, v in zip(meas, valid, strict=True)])
     np.testing.assert_allclose(ys[:, :12], ry[:, :12], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(ys[:, 12:], ry[:, 12:], rtol=1e-9, atol=1e-24)
+    # Q is a difference of nearly equal sums: where it crosses zero only its scale is accurate
+    scale = np.max(np.abs(ry[:, 12:]), axis=0)
+    np.testing.assert_allclose(ys[:, 12:] / scale, ry[:, 12:] / scale, rtol=1e-9, atol=1e-9)
     # Q really adapts (the printed eq. 3.12 would leave it at Q0 forever).
     assert (
         np.max(
