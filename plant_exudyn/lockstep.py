@@ -25,8 +25,8 @@ Facts this class encodes (Exudyn 1.13):
 - `SolveSteps` continues from `solver.it.currentTime`, so a restore must reset it as well.
 - `GetSystemState` / `SetSystemState` cover coordinates and velocities only; accelerations
   (the implicit solvers' state) and time are saved and restored separately here. Continuation
-  after a restore is bit exact for explicit RK44; for generalized-alpha with spectral radius
-  < 1 the solver's extra algorithmic state is not saved.
+  after a restore is bit exact for explicit RK44 and NewmarkIndex3; for generalized-alpha with
+  spectral radius < 1 the solver's extra algorithmic state is not saved.
 - File output and solver console output are switched off.
 
 The class raises `LockstepError` when the solver reports failure or when it is used out of
@@ -50,7 +50,12 @@ EXPLICIT_SOLVERS = {
 IMPLICIT_SOLVERS = {
     "TrapezoidalIndex2": exu.DynamicSolverType.TrapezoidalIndex2,
     "GeneralizedAlpha": exu.DynamicSolverType.GeneralizedAlpha,
+    "NewmarkIndex3": exu.DynamicSolverType.GeneralizedAlpha,
 }
+"""NewmarkIndex3: trapezoidal Newmark (beta 1/4, gamma 1/2) with position-level (index-3)
+constraints. Constraints hold to the Newton tolerance at every step (no drift), and the state
+is coordinates, velocities and accelerations only, so rollback is bit exact (generalized-alpha
+with rho < 1 keeps unsaved algorithmic accelerations; index-2 lets positions drift)."""
 
 
 class LockstepError(RuntimeError):
@@ -192,10 +197,13 @@ def _make_settings(config: LockstepConfig) -> exu.SimulationSettings:
         ti.solverType = EXPLICIT_SOLVERS[config.solver]
     else:
         ti.solverType = IMPLICIT_SOLVERS[config.solver]
-        trapezoidal = config.solver == "TrapezoidalIndex2"
-        ti.generalizedAlpha.useNewmark = trapezoidal
-        ti.generalizedAlpha.useIndex2Constraints = trapezoidal
-        ti.generalizedAlpha.spectralRadius = config.spectral_radius
-        ti.generalizedAlpha.computeInitialAccelerations = True
+        ga = ti.generalizedAlpha
+        index2 = config.solver == "TrapezoidalIndex2"
+        ga.useNewmark = index2 or config.solver == "NewmarkIndex3"
+        ga.useIndex2Constraints = index2
+        ga.spectralRadius = config.spectral_radius
+        if config.solver == "NewmarkIndex3":
+            ga.newmarkBeta, ga.newmarkGamma = 0.25, 0.5
+        ga.computeInitialAccelerations = True
         ti.newton.relativeTolerance = config.newton_relative_tolerance
     return s
