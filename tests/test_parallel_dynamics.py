@@ -25,7 +25,7 @@ def random_state(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return q, qd, rng.uniform(-3.0, 3.0, 6)
 
 
-def exudyn_accelerations(q, qd, tau, layout="two") -> np.ndarray:
+def exudyn_accelerations(q, qd, tau, layout="two", stage_torque=0.0) -> np.ndarray:
     """Accelerations Exudyn computes at a state (consistent initial accelerations, PID off)."""
     model = build_model(pose0=q[:6], stage0=q[6], layout=layout)
     full_q, full_qd = initial_coordinates(GEOM, q[:6], q[6], qd[:6])
@@ -33,6 +33,7 @@ def exudyn_accelerations(q, qd, tau, layout="two") -> np.ndarray:
     model.set_state(full_q, full_qd)
     forces = np.zeros(13)
     forces[CRANKS] = tau
+    forces[STAGE] = stage_torque
     model.set_joint_forces(forces)
     LockstepSolver(model.mbs, LockstepConfig(solver="GeneralizedAlpha")).initialize(0.0)
     return model.accelerations()[6:]
@@ -45,6 +46,17 @@ def test_model_reproduces_plant_accelerations(seed):
     q, qd, tau = random_state(seed)
     plant = exudyn_accelerations(q, qd, tau, layout="single" if seed == 0 else "two")
     model = numeric(DYN.forward, q, qd, tau, 0.0)
+    assert np.linalg.norm(plant - model) <= 1e-6 * np.linalg.norm(model)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_rigid_body_layout_reproduces_model_accelerations(seed):
+    """The Euler-parameter layout, read back in pose coordinates (eq. 3.3 angles and their
+    rates from the body's angular velocity), against the same Lagrangian, stage torque on."""
+    q, qd, tau = random_state(seed)
+    stage_torque = 0.3 - 0.2 * seed
+    plant = exudyn_accelerations(q, qd, tau, layout="rigid", stage_torque=stage_torque)
+    model = numeric(DYN.forward, q, qd, tau, stage_torque)
     assert np.linalg.norm(plant - model) <= 1e-6 * np.linalg.norm(model)
 
 

@@ -61,15 +61,21 @@ def test_system_has_seven_degrees_of_freedom(layout):
     assert dof["degreeOfFreedom"] == 7 and dof["redundantConstraints"] == 0
 
 
-def test_exudyn_markers_sit_where_the_kinematics_puts_them():
+@pytest.mark.parametrize("layout", ["rigid", "split"])
+def test_exudyn_markers_sit_where_the_kinematics_puts_them(layout):
     pose = GEOM.home_pose() + np.array([0.01, -0.02, 0.01, 0.1, -0.05, 0.08])
-    model = build_model(pose0=pose)
+    model = build_model(pose0=pose, layout=layout)
     mbs = model.mbs
-    pos = np.array([mbs.GetMarkerOutput(i, exu.OutputVariableType.Position) for i in range(12)])
-    np.testing.assert_allclose(
-        pos[0::2], crank_tips(GEOM, inverse_kinematics(GEOM, pose)), atol=1e-14
+    pos = np.array(
+        [
+            [mbs.GetMarkerOutput(m, exu.OutputVariableType.Position) for m in pair]
+            for pair in model.rod_markers
+        ]
     )
-    np.testing.assert_allclose(pos[1::2], platform_points(GEOM, pose), atol=1e-14)
+    np.testing.assert_allclose(
+        pos[:, 0], crank_tips(GEOM, inverse_kinematics(GEOM, pose)), atol=1e-14
+    )
+    np.testing.assert_allclose(pos[:, 1], platform_points(GEOM, pose), atol=1e-14)
 
 
 def test_rods_keep_their_length_and_pose_matches_forward_kinematics():
@@ -170,13 +176,41 @@ def test_unreachable_initial_pose_is_rejected():
         unit.setup({"pose0": np.array([0.0, 0.0, 0.4, 0.0, 0.0, 0.0])}, 0)
 
 
-def test_save_and_restore_give_bit_identical_continuation():
-    unit = started()
-    run(unit, 50, sway)
+def spin(t: float) -> dict:
+    """sway with the stage turning fast: several half turns in 0.2 s (the unwrap is exercised)."""
+    return {**sway(t), "stage_d": np.array([40.0 * t])}
+
+
+@pytest.mark.parametrize("layout", ["rigid", "split"])
+def test_save_and_restore_give_bit_identical_continuation(layout):
+    unit = started(layout=layout)
+    run(unit, 150, spin)
+    assert unit.get_outputs()["stage"][0] > np.pi  # past the first wrap
     snapshot = unit.save_state()
-    first = run(unit, 30, sway, start=50)
+    first = run(unit, 60, spin, start=150)
     unit.restore_state(snapshot)
-    second = run(unit, 30, sway, start=50)
+    second = run(unit, 60, spin, start=150)
+    assert first[-1]["stage"][0] > 2 * np.pi
     for a, b in zip(first, second, strict=True):
         for name in a:
             assert np.array_equal(a[name], b[name]), name
+
+
+def trajectory(layout: str, substeps: int, steps: int = 200) -> np.ndarray:
+    unit = started(layout=layout, substeps=substeps)
+    ys = run(unit, steps, spin)
+    unit.end()
+    names = ("theta", "theta_dot", "pose", "pose_dot", "stage", "mandrel_pose")
+    return np.array([np.concatenate([y[n] for n in names]) for y in ys])
+
+
+def test_rigid_and_tree_layouts_converge_to_the_same_motion():
+    """Two formulations of one robot (Euler-parameter bodies vs minimal-coordinate trees) differ
+    only by the integrator's O(h^2) error, which depends on the coordinates: halving the step
+    must cut their difference ~4x. Every output is compared, pose_dot and the unwrapped stage
+    included, so their recovery from the rigid bodies is exact (a wrong map would not shrink)."""
+    diff = [np.max(np.abs(trajectory("rigid", n) - trajectory("split", n)), axis=0) for n in (1, 2)]
+    moving = diff[0] > 1e-9  # components not at rest (round-off elsewhere)
+    assert np.count_nonzero(moving) > 20
+    ratio = diff[0][moving] / diff[1][moving]
+    assert np.all(ratio > 3.0), ratio
