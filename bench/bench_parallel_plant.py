@@ -1,52 +1,64 @@
-"""Cost of one 1 ms step of the 6-RSS plant unit, where it goes, and the alternatives.
+"""Cost of one 1 ms step of the 6-RSS plant unit per model layout and solver option, where it
+goes, and the accuracy each buys.
 
-Run: python bench/bench_parallel_plant.py [--steps N]
+Run: python bench/bench_parallel_plant.py [--steps N] [--repeats R]
 
-For every variant (tree layout, solver, Newton tolerance, substeps) the unit runs the same
-prefix of one smooth 6-axis motion in position mode (desired crank angles precomputed
-by the IK, so the IK is timed apart) and reports microseconds per step split into
-set_inputs, PID + joint-force write, Exudyn solver (LockstepSolver.advance) and get_outputs,
-the real-time factor of the plant alone, and its accuracy against a reference run (Newmark,
-Newton tolerance 1e-13, 4 substeps): the largest pose deviation and the largest rod-length drift.
+Every variant runs the same smooth 6-axis motion in position mode (desired crank angles
+precomputed by the IK, so the IK is timed apart) with the stage turning, through the unit's own
+step path (set_inputs, do_step, get_outputs), timed in four parts: set_inputs, PID + joint-force
+write, Exudyn solver (LockstepSolver.advance) and output read. The variants run round-robin
+`repeats` times in one process and the fastest run of each counts, so a machine shared with other
+work loads them alike. Reported per variant: microseconds per step, the solver's share, the ratio
+to the old default (seven kinematic trees "split", EXUdense LU, Newton tolerance 1e-10; its
+Python path is the current one), the real-time factor of the plant alone,
+Newton iterations and Jacobians per step, and the accuracy against a fine reference (tree
+layout, Newton tolerance 1e-13, 8 substeps): largest pose deviation and largest rod-length
+error. Then Exudyn's own timers split the default variant's solver time.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-import warnings
 from dataclasses import dataclass
 
+import exudyn as exu
 import numpy as np
 
-from plant_exudyn.parallel_robot import ParallelRobotUnit
+from plant_exudyn.parallel_robot import DEFAULT_NEWTON_TOLERANCE, ParallelRobotUnit
 from plant_exudyn.rss_geometry import RSSGeometry
 from plant_exudyn.rss_kinematics import crank_tips, inverse_kinematics, platform_points
 
 GEOM = RSSGeometry()
 MS = 1_000_000
+OLD_DEFAULT = "split, old settings (old default)"
 
 
 @dataclass(frozen=True)
 class Variant:
     label: str
-    layout: str = "split"
+    layout: str = "rigid"
     solver: str = "Newmark"
-    tolerance: float = 1e-10
+    tolerance: float = DEFAULT_NEWTON_TOLERANCE
     substeps: int = 1
+    linear_solver: str = "EigenDense"
 
 
 VARIANTS = (
-    Variant("default: seven trees, Newmark idx3, tol 1e-10"),
+    Variant("rigid bodies (default)"),
+    Variant(OLD_DEFAULT, layout="split", tolerance=1e-10, linear_solver="EXUdense"),
+    Variant("split, current solver settings", layout="split"),
+    Variant("two trees", layout="two"),
     Variant("one multi-root tree", layout="single"),
-    Variant("two trees (cranks, platform+stage)", layout="two"),
-    Variant("generalized-alpha rho=1", solver="GeneralizedAlpha"),
-    Variant("trapezoidal index-2", solver="TrapezoidalIndex2"),
-    Variant("Newton tol 1e-8", tolerance=1e-8),
-    Variant("Newton tol 1e-6", tolerance=1e-6),
-    Variant("2 substeps", substeps=2),
+    Variant("rigid, Newton tol 1e-10", tolerance=1e-10),
+    Variant("rigid, Newton tol 1e-6", tolerance=1e-6),
+    Variant("rigid, EXUdense LU", linear_solver="EXUdense"),
+    Variant("rigid, generalized-alpha rho=1", solver="GeneralizedAlpha"),
+    Variant("rigid, trapezoidal index-2", solver="TrapezoidalIndex2"),
+    Variant("rigid, 2 substeps", substeps=2),
 )
-REFERENCE = Variant("reference", tolerance=1e-13, substeps=4)
+REFERENCE = Variant("reference", layout="split", tolerance=1e-13, substeps=8)
+TIMERS = ("totalJacobian", "factorization", "massMatrix", "ODE2RHS", "AERHS", "reactionForces")
 
 
 def desired_pose(t: float) -> np.ndarray:
@@ -71,7 +83,7 @@ def commands(steps: int) -> tuple[np.ndarray, float]:
     return theta, (time.perf_counter() - t0) / steps * 1e6
 
 
-def run_variant(v: Variant, theta_d: np.ndarray) -> dict:
+def make_unit(v: Variant) -> ParallelRobotUnit:
     unit = ParallelRobotUnit(
         "parallel",
         layout=v.layout,
@@ -80,55 +92,104 @@ def run_variant(v: Variant, theta_d: np.ndarray) -> dict:
         substeps=v.substeps,
     )
     unit.setup({}, 0)
+    unit.stepper.settings.linearSolver.solverType = getattr(exu.LinearSolverType, v.linear_solver)
     unit.start()
+    return unit
+
+
+def run_variant(v: Variant, theta_d: np.ndarray) -> dict:
+    """The unit's do_step, split into its parts (same calls, same order)."""
+    unit = make_unit(v)
     parts = np.zeros(4)
-    poses, drift = [], 0.0
+    poses, outputs = [], []
     clock = time.perf_counter
+    stepper, substeps = unit.stepper, unit.substeps
     for k, th in enumerate(theta_d):
         t0 = clock()
-        unit.set_inputs({"theta_d": th, "stage_d": np.array([0.5 * k * 1e-3])})
+        unit.set_inputs({"theta_d": th, "stage_d": np.array([2.0 * k * 1e-3])})
         t1 = clock()
-        unit._apply_forces(1e-3)  # the PID + force write that do_step performs first
+        unit._apply_forces(1e-3)
         t2 = clock()
-        unit.stepper.advance((k + 1) * 1e-3, unit.substeps, 1e-3 / unit.substeps)
+        stepper.advance((k + 1) * 1e-3, substeps, 1e-3 / substeps)
         t3 = clock()
+        unit.time_s = stepper.time_s
+        unit._outputs = unit._compute_outputs()
         y = unit.get_outputs()
         t4 = clock()
         parts += (t1 - t0, t2 - t1, t3 - t2, t4 - t3)
         poses.append(y["pose"])
-        lengths = np.linalg.norm(
-            platform_points(GEOM, y["pose"]) - crank_tips(GEOM, y["theta"]), axis=1
-        )
-        drift = max(drift, float(np.max(np.abs(lengths - GEOM.rod_length))))
+        outputs.append(y)
+    it = stepper.solver.it
+    timers = {name: getattr(stepper.solver.timer, name) / len(theta_d) * 1e6 for name in TIMERS}
     unit.end()
+    drift = max(
+        float(
+            np.max(
+                np.abs(
+                    np.linalg.norm(
+                        platform_points(GEOM, y["pose"]) - crank_tips(GEOM, y["theta"]), axis=1
+                    )
+                    - GEOM.rod_length
+                )
+            )
+        )
+        for y in outputs
+    )
     us = parts / len(theta_d) * 1e6
-    return {"us": us, "total": float(us.sum()), "poses": np.array(poses), "drift": drift}
+    return {
+        "us": us,
+        "total": float(us.sum()),
+        "poses": np.array(poses),
+        "drift": drift,
+        "newton": it.newtonStepsCount / len(theta_d),
+        "jacobians": it.newtonJacobiCount / len(theta_d),
+        "timers": timers,
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    warnings.simplefilter("ignore", DeprecationWarning)
     theta_d, ik_us = commands(args.steps)
     ref = run_variant(REFERENCE, theta_d)
-    print(f"{args.steps} steps of 1 ms, position mode; IK alone {ik_us:.1f} us per call")
+    best: dict[str, dict] = {}
+    for _ in range(args.repeats):
+        for v in VARIANTS:
+            r = run_variant(v, theta_d)
+            if v.label not in best or r["total"] < best[v.label]["total"]:
+                best[v.label] = r
+    old = best[OLD_DEFAULT]["total"]
+    print(f"{args.steps} steps of 1 ms, position mode, fastest of {args.repeats} interleaved runs")
+    print(f"IK alone {ik_us:.1f} us per call (outside the plant's step path)")
     print(
-        f"{'variant':44s} {'total':>7s} {'inputs':>7s} {'PID+set':>7s} {'solver':>7s} "
-        f"{'outputs':>7s} {'RTF':>6s} {'pose err':>9s} {'rod drift':>9s}"
+        f"{'variant':34s} {'total':>6s} {'inputs':>6s} {'PID+set':>7s} {'solver':>6s} "
+        f"{'outputs':>7s} {'share':>5s} {'x old':>5s} {'RTF':>5s} {'Newton':>6s} {'Jac':>4s} "
+        f"{'pose err':>8s} {'rod err':>8s}"
     )
     for v in VARIANTS:
-        r = run_variant(v, theta_d)
+        r = best[v.label]
         err = float(np.max(np.abs(r["poses"] - ref["poses"])))
         ins, pid, solver, outs = r["us"]
         print(
-            f"{v.label:44s} {r['total']:7.1f} {ins:7.1f} {pid:7.1f} {solver:7.1f} {outs:7.1f} "
-            f"{1e3 / r['total']:6.2f} {err:9.2e} {r['drift']:9.2e}"
+            f"{v.label:34s} {r['total']:6.1f} {ins:6.1f} {pid:7.1f} {solver:6.1f} {outs:7.1f} "
+            f"{solver / r['total']:5.0%} {old / r['total']:5.2f} {1e3 / r['total']:5.2f} "
+            f"{r['newton']:6.2f} {r['jacobians']:4.1f} {err:8.1e} {r['drift']:8.1e}"
         )
     print(
-        "times in us per 1 ms step; RTF = real-time factor of the plant alone; pose err = max "
-        "|pose - reference| (reference: Newmark, tol 1e-13, 4 substeps)"
+        "us per 1 ms step; share = solver / total; x old = speed-up over the old default; "
+        "RTF = real-time factor of the plant alone; Newton, Jac = iterations and Jacobians per "
+        "step; pose err = max |pose - reference| (m, rad); rod err = max |rod length - L| (m)"
     )
+    default = best[VARIANTS[0].label]
+    timers = ", ".join(f"{k} {t:.1f}" for k, t in default["timers"].items())
+    print(f"default solver, Exudyn timers in us per step: {timers}")
+    rtf = max(1e3 / r["total"] for r in best.values())
+    fastest = max(best, key=lambda k: 1e3 / best[k]["total"])
+    print(f"best real-time factor of the plant alone: {rtf:.2f} ({fastest})")
+    if rtf < 10.0:
+        print(f"10x real time needs <= 100 us per step: {1e3 / rtf - 100.0:.0f} us short")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import exudyn as exu
 import numpy as np
 
 from cosim.time import to_s
@@ -57,6 +58,9 @@ LAYOUTS = ("rigid", *TREE_LAYOUTS)
 the tree layouts "split" (one tree per crank + one for the platform and stage), "two", "single"."""
 
 DEFAULT_LAYOUT = "rigid"
+DEFAULT_NEWTON_TOLERANCE = 1e-8
+"""Relative Newton tolerance: 2.0 instead of 2.75 iterations per step against 1e-10, with the
+same pose error against a fine reference and rods within 1e-12 m (bench_parallel_plant.py)."""
 
 
 def build_model(
@@ -153,7 +157,7 @@ class ParallelRobotUnit(Unit):
         geometry: RSSGeometry | None = None,
         mandrel: YMandrel | None = None,
         layout: str = DEFAULT_LAYOUT,
-        newton_tolerance: float = 1e-10,
+        newton_tolerance: float = DEFAULT_NEWTON_TOLERANCE,
     ):
         super().__init__(name)
         if layout not in LAYOUTS:
@@ -228,6 +232,9 @@ class ParallelRobotUnit(Unit):
         self.stage_command = np.array([stage0])
         self.time_s = to_s(start_ns)
         self.stepper = LockstepSolver(self.model.mbs, self.lockstep)
+        # Eigen's dense LU factorises the ~33 x 33 Newton matrix ~3x faster than EXUdense
+        # (~5 of ~20 us per fresh Jacobian; bench/bench_parallel_plant.py)
+        self.stepper.settings.linearSolver.solverType = exu.LinearSolverType.EigenDense
         self._forces = np.zeros(N_COORDS)
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:

@@ -75,7 +75,9 @@ def inverse_kinematics(geom: RSSGeometry, pose: np.ndarray, check_range: bool = 
 def check_crank_range(theta: np.ndarray, limit: float = CRANK_LIMIT) -> None:
     """ReachError if a crank is outside the singularity-free range (-limit, limit) rad."""
     theta = np.asarray(theta, dtype=float)
-    if np.all(np.abs(theta) < limit):
+    values = theta.tolist()  # scalar fast path: this runs on every plant step
+    total = sum(values)  # NaN if any value is NaN (max/min would skip it)
+    if total == total and max(values) < limit and min(values) > -limit:
         return
     for k, t in enumerate(theta):
         if not -limit < t < limit:

@@ -116,7 +116,7 @@ class RigidBodyModel:
     platform_com: np.ndarray  # in the platform frame
     stage_com: np.ndarray  # in the stage table frame
     stage_reference: float = 0.0
-    _forces: np.ndarray = field(default_factory=lambda: np.full(N_COORDS, np.nan))
+    _written: list[float] = field(default_factory=lambda: [math.nan] * N_COORDS)
 
     def read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, q_dot) in the 13 minimal coordinates and the mandrel (stage table) pose, from one
@@ -176,14 +176,15 @@ class RigidBodyModel:
     def set_joint_forces(self, forces: np.ndarray) -> None:
         """Crank torques (forces[0:6]) and stage torque (forces[12]); the pose entries are 0.
         Only changed values are written (each write is a Python-to-C++ call)."""
-        old = self._forces
+        new, old = forces.tolist(), self._written
+        set_parameter = self.mbs.SetObjectParameter
         for k, tree in enumerate(self.trees):
-            if forces[k] != old[k]:
-                self.mbs.SetObjectParameter(tree, "jointForceVector", [float(forces[k])])
-        if forces[STAGE] != old[STAGE]:
+            if new[k] != old[k]:
+                set_parameter(tree, "jointForceVector", [new[k]])
+        if new[STAGE] != old[STAGE]:
             # the spring-damper torque acts against the relative rotation: -tau drives the stage
-            self.mbs.SetObjectParameter(self.stage_spring, "torque", -float(forces[STAGE]))
-        self._forces = np.array(forces, dtype=float)
+            set_parameter(self.stage_spring, "torque", -new[STAGE])
+        self._written = new
 
     def set_state(self, q: np.ndarray, q_dot: np.ndarray) -> None:
         """Set every body from minimal coordinates (current and initial configuration)."""
