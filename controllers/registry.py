@@ -15,6 +15,8 @@ _FACTORIES: dict[str, tuple[str, str]] = {
     "smc": ("controllers.smc", "make_serial_smc"),
     "akf": ("controllers.akf", "make_akf"),
     "pid": ("controllers.pid", "make_pid"),
+    "task_smc": ("controllers.task_smc", "make_task_smc"),
+    "rss_transformer": ("controllers.transformer", "make_transformer"),
 }
 
 
