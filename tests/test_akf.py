@@ -169,10 +169,11 @@ def test_filter_reduces_noise_on_moving_trajectory(sensor, static_s):
         round(ang, 3),
     )
     assert np.all(factor < 1.0), factor  # no axis made worse
-    # Required: at least 1/5 of the RMS error removed in position and in orientation. Halving
-    # (the thesis' impression) is not reached: lateral x_s, y_s noise (~0.02 mm) is of the order
-    # of the motion's departure from constant velocity within one 34 ms sample, and the absolute
-    # value rule of eq. 3.15 ratchets Q upwards after start-up transients (see the report).
+    # Required: at least 1/5 of the RMS error removed in position and in orientation. This
+    # motion has a near step in speed (40 mm/s within ~0.2 s) and the default |Q| rule
+    # ('recursion') keeps every rectification, so Q ratchets up at start-up and at the step;
+    # the smooth layup pass of tests/test_sensor_akf.py is where the reachable factors (and
+    # why one half is not reachable on every axis) are stated.
     assert pos <= 0.8 and ang <= 0.8, (pos, ang)
 
 
