@@ -1,17 +1,17 @@
 """Cost of one 1 ms step of the 6-RSS plant unit per model layout and solver option, where it
 goes, and the accuracy each buys.
 
-Run: python bench/bench_parallel_plant.py [--steps N] [--repeats R]
+Run: python bench/bench_parallel_plant.py [--steps N]
 
 Every variant runs the same smooth 6-axis motion in position mode (desired crank angles
 precomputed by the IK, so the IK is timed apart) with the stage turning, through the unit's own
 step path (set_inputs, do_step, get_outputs), timed in four parts: set_inputs, PID + joint-force
-write, Exudyn solver (LockstepSolver.advance) and output read. The variants run round-robin
-`repeats` times in one process and the fastest run of each counts, so a machine shared with other
-work loads them alike. Reported per variant: microseconds per step, the solver's share, the ratio
-to the old default (seven kinematic trees "split", EXUdense LU, Newton tolerance 1e-10; its
-Python path is the current one), the real-time factor of the plant alone,
-Newton iterations and Jacobians per step, and the accuracy against a fine reference (tree
+write, Exudyn solver (LockstepSolver.advance) and output read. The variants advance one step each
+in turn in one process, so a machine shared with other work loads them alike, and the median
+cost per step counts (robust to bursts of load). Reported per variant: microseconds per step,
+the solver's share, the ratio to the old default (seven kinematic trees "split", EXUdense LU,
+Newton tolerance 1e-10; its Python path is the current one), the real-time factor of the plant
+alone, Newton iterations and Jacobians per step, and the accuracy against a fine reference (tree
 layout, Newton tolerance 1e-13, 8 substeps): largest pose deviation and largest rod-length
 error. Then Exudyn's own timers split the default variant's solver time.
 """
@@ -97,71 +97,73 @@ def make_unit(v: Variant) -> ParallelRobotUnit:
     return unit
 
 
-def run_variant(v: Variant, theta_d: np.ndarray) -> dict:
-    """The unit's do_step, split into its parts (same calls, same order)."""
-    unit = make_unit(v)
-    parts = np.zeros(4)
-    poses, outputs = [], []
-    clock = time.perf_counter
-    stepper, substeps = unit.stepper, unit.substeps
-    for k, th in enumerate(theta_d):
+class Runner:
+    """One variant's unit, stepped through the unit's own step path in four timed parts."""
+
+    def __init__(self, v: Variant):
+        self.variant, self.unit = v, make_unit(v)
+        self.parts: list[tuple[float, float, float, float]] = []
+        self.outputs: list[dict] = []
+
+    def step(self, k: int, theta_d: np.ndarray) -> None:
+        unit, clock = self.unit, time.perf_counter
+        substeps = unit.substeps
         t0 = clock()
-        unit.set_inputs({"theta_d": th, "stage_d": np.array([2.0 * k * 1e-3])})
+        unit.set_inputs({"theta_d": theta_d, "stage_d": np.array([2.0 * k * 1e-3])})
         t1 = clock()
-        unit._apply_forces(1e-3)
+        unit._apply_forces(1e-3)  # do_step's parts, in its order
         t2 = clock()
-        stepper.advance((k + 1) * 1e-3, substeps, 1e-3 / substeps)
+        unit.stepper.advance((k + 1) * 1e-3, substeps, 1e-3 / substeps)
         t3 = clock()
-        unit.time_s = stepper.time_s
+        unit.time_s = unit.stepper.time_s
         unit._outputs = unit._compute_outputs()
         y = unit.get_outputs()
         t4 = clock()
-        parts += (t1 - t0, t2 - t1, t3 - t2, t4 - t3)
-        poses.append(y["pose"])
-        outputs.append(y)
-    it = stepper.solver.it
-    timers = {name: getattr(stepper.solver.timer, name) / len(theta_d) * 1e6 for name in TIMERS}
-    unit.end()
-    drift = max(
-        float(
-            np.max(
-                np.abs(
-                    np.linalg.norm(
-                        platform_points(GEOM, y["pose"]) - crank_tips(GEOM, y["theta"]), axis=1
-                    )
-                    - GEOM.rod_length
-                )
-            )
-        )
-        for y in outputs
-    )
-    us = parts / len(theta_d) * 1e6
-    return {
-        "us": us,
-        "total": float(us.sum()),
-        "poses": np.array(poses),
-        "drift": drift,
-        "newton": it.newtonStepsCount / len(theta_d),
-        "jacobians": it.newtonJacobiCount / len(theta_d),
-        "timers": timers,
-    }
+        self.parts.append((t1 - t0, t2 - t1, t3 - t2, t4 - t3))
+        self.outputs.append(y)
+
+    def result(self) -> dict:
+        """Medians per step (robust to bursts of load from other work), counts, accuracy."""
+        parts = np.array(self.parts) * 1e6
+        solver = self.unit.stepper.solver
+        n = len(self.parts)
+        timers = {name: getattr(solver.timer, name) / n * 1e6 for name in TIMERS}
+        result = {
+            "us": np.median(parts, axis=0),
+            "total": float(np.median(parts.sum(axis=1))),
+            "poses": np.array([y["pose"] for y in self.outputs]),
+            "drift": max(rod_error(y) for y in self.outputs),
+            "newton": solver.it.newtonStepsCount / n,
+            "jacobians": solver.it.newtonJacobiCount / n,
+            "timers": timers,
+        }
+        self.unit.end()
+        return result
+
+
+def rod_error(y: dict) -> float:
+    diff = platform_points(GEOM, y["pose"]) - crank_tips(GEOM, y["theta"])
+    return float(np.max(np.abs(np.linalg.norm(diff, axis=1) - GEOM.rod_length)))
+
+
+def run_all(variants: tuple[Variant, ...], theta_d: np.ndarray) -> dict[str, dict]:
+    """Every variant advanced one step in turn, so all see the same machine load."""
+    runners = [Runner(v) for v in variants]
+    for k, th in enumerate(theta_d):
+        for r in runners:
+            r.step(k, th)
+    return {r.variant.label: r.result() for r in runners}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1000)
-    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     theta_d, ik_us = commands(args.steps)
-    ref = run_variant(REFERENCE, theta_d)
-    best: dict[str, dict] = {}
-    for _ in range(args.repeats):
-        for v in VARIANTS:
-            r = run_variant(v, theta_d)
-            if v.label not in best or r["total"] < best[v.label]["total"]:
-                best[v.label] = r
+    ref = run_all((REFERENCE,), theta_d)[REFERENCE.label]
+    best = run_all(VARIANTS, theta_d)
     old = best[OLD_DEFAULT]["total"]
-    print(f"{args.steps} steps of 1 ms, position mode, fastest of {args.repeats} interleaved runs")
+    print(f"{args.steps} steps of 1 ms, position mode, median cost per step, variants interleaved")
     print(f"IK alone {ik_us:.1f} us per call (outside the plant's step path)")
     print(
         f"{'variant':34s} {'total':>6s} {'inputs':>6s} {'PID+set':>7s} {'solver':>6s} "
