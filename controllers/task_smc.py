@@ -61,6 +61,7 @@ LAMBDA_R = 3.0
 GAMMA = 3.0
 EPS = 0.01
 HOME = (0.0, 0.0, 0.116, 0.0, 0.0, 0.0)
+MODEL_RADIUS = (0.06, 0.06, 0.06, 0.2, 0.2, 0.2)  # m, rad: where the nominal model is used
 
 _INPUTS = (
     ("pose_d", "", "desired pose X_d [m, rad] (Z-Y-X, eq. 3.3)"),
@@ -111,6 +112,19 @@ def nominal_force(
     return m @ xr_ddot + christoffel_product(dyn, x, x_dot, xr_dot) + g + tau_f
 
 
+def model_pose(x: ca.SX) -> ca.SX:
+    """X_a pulled radially into the ellipsoid |(X - home) / MODEL_RADIUS| <= 1 around home.
+
+    The nominal model (through the closed-form IK) is real only where every leg reaches;
+    sampled densely, this ellipsoid lies inside both the IK's domain and the crank range, and
+    it holds every pose the plant can reach in the chapter-5 cases (|dx| <= 0.03 m, angles <=
+    0.06 rad), where the law is unchanged. Outside it (e.g. the zero pose an unstarted filter
+    reports) the model is evaluated at the ellipsoid's surface, so the law stays finite."""
+    d = x - ca.DM(HOME)
+    r = ca.norm_2(d / ca.DM(MODEL_RADIUS))
+    return ca.DM(HOME) + d / ca.fmax(r, 1.0)
+
+
 def sat(z: ca.SX) -> ca.SX:
     """sat() of eq. 5.10 applied to z = s / eps."""
     return ca.fmin(ca.fmax(z, -1.0), 1.0)
@@ -135,7 +149,10 @@ def sliding(u: ca.SX, gamma: ca.SX) -> dict[str, ca.SX]:
 
 
 def input_ports() -> tuple[Port, ...]:
-    return tuple(Port(n, 6, unit, d) for n, unit, d in _INPUTS)
+    """Pose inputs start at the home pose (where the nominal model is defined), rates at 0."""
+    return tuple(
+        Port(n, 6, unit, d, HOME if n in ("pose_d", "pose") else (0.0,)) for n, unit, d in _INPUTS
+    )
 
 
 def output_ports() -> tuple[Port, ...]:
@@ -217,7 +234,7 @@ def make_task_smc(
     u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", 7), ca.SX.sym("p", N_BASE)
     par = split_parameters(p)
     sv = sliding(u, par["gamma"])
-    s, x_a = sv["s"], sv["x_a"]
+    s, x_a = sv["s"], model_pose(sv["x_a"])
     tau_c = par["nominal_scale"] * nominal_force(dyn, x_a, sv["xd_a"], sv["xr_dot"], sv["xr_ddot"])
     tau_r = par["Kr"] * sat(s / par["eps"])
     u0 = start_force(dyn, x_a, par["tau_hold"]) - tau_c - tau_r
