@@ -58,7 +58,8 @@ class CsvRecorder:
         self._last_flush = time.monotonic()
 
     def observe(self, t_ns: int, execution: Execution) -> None:
-        if t_ns < self._next_ns or self._file is None:
+        """Record at the first instant on or after each grid point, and always at the stop."""
+        if self._file is None or (t_ns < self._next_ns and t_ns != execution.stop_ns):
             return
         while self._next_ns <= t_ns:
             self._next_ns += self.period_ns
