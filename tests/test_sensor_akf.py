@@ -144,3 +144,46 @@ def test_plots_and_metrics_written(result):
     assert {"pose_raw_filtered_true.png", "pose_errors.png"} <= names
     assert all(p.is_file() and p.stat().st_size > 10_000 for p in res.plots)
     assert metrics["raw_pose_error"]["window"][0] == 4.0
+
+
+def _best_fixed_q_factor(t: np.ndarray, z: np.ndarray, truth: np.ndarray, start: float) -> float:
+    """Best RMSE factor of a fixed-Q constant-velocity Kalman filter on one axis (white
+    acceleration, sigma_a scanned over 10 decades, R = the true noise variance)."""
+    dt = float(np.median(np.diff(t)))
+    a = np.array([[1.0, dt], [0.0, 1.0]])
+    g = np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
+    r = float(np.var(z - truth))
+    keep = t >= start
+    raw = np.sqrt(np.mean((z - truth)[keep] ** 2))
+    best = np.inf
+    for q in np.logspace(-12, -2, 41):
+        x, p, out = np.array([z[0], 0.0]), np.diag([r, 1.0]), np.empty_like(z)
+        for k, zk in enumerate(z):
+            x, p = a @ x, a @ p @ a.T + q * g
+            gain = p[:, 0] / (p[0, 0] + r)
+            x = x + gain * (zk - x[0])
+            p = p - np.outer(gain, p[0])
+            out[k] = x[0]
+        best = min(best, np.sqrt(np.mean((out - truth)[keep] ** 2)) / raw)
+    return best
+
+
+def test_no_fixed_q_filter_halves_the_lateral_noise(result):
+    """The bound quoted above, computed: on the 29 Hz samples of this run, no constant-velocity
+    Kalman filter with a fixed Q reaches the factor one half on the lateral axes x_s, y_s,
+    while the AKF (adaptive Q, eq. 3.15) stays within 1.5x of the best fixed-Q filter there."""
+    _, res, _, metrics = result
+    rec = read_csv(res.csv)
+    t_ns = np.round(rec.time * 1e9).astype(np.int64)
+    samples = (t_ns % PERIOD_NS) == 0
+    t = rec.time[samples]
+    z, truth = (
+        rec.signal("camera.serial_ee_pose")[samples],
+        rec.signal("camera.serial_ee_truth")[samples],
+    )
+    flt = _rmse(metrics, "filtered_pose_error") / _rmse(metrics, "raw_pose_error")
+    for axis in (0, 1):
+        best = _best_fixed_q_factor(t, z[:, axis], truth[:, axis], start=4.0)
+        print(f"axis {axis}: best fixed-Q factor {best:.3f}, AKF {flt[axis]:.3f}")
+        assert best > 0.5, (axis, best)
+        assert flt[axis] < 1.5 * best, (axis, flt[axis], best)
