@@ -144,6 +144,9 @@ class ParallelRobotUnit(Unit):
     built in setup() and the solver initialised in start() with the first inputs applied.
     In position mode the PID integrator starts preloaded with the static holding torque at pose0
     (a robot resting on its servos), so the plant starts at rest, not sagging.
+    Options: `layout` (LAYOUTS; "rigid" by default, the cheapest), `solver` ("Newmark" =
+    lockstep's NewmarkIndex3, or any LockstepConfig solver), `substeps`, `newton_tolerance`.
+    The state is read from Exudyn once per step (`_compute_outputs`); get_outputs returns it.
     """
 
     supports_state = True
