@@ -28,10 +28,11 @@ u_k = u_(k-1) + Kp (s_k - s_(k-1)) + Ki T s_k, gives the same u for constant gai
 
 Start (bumpless transfer). The robot rests on its built-in PID, which applies the holding
 torques tau_hold when the law takes over. At the first sample the integral is set so that the
-force equals J_inv^T tau_hold (u_0 = F_hold - tau_c - tau_r). With tau_hold = 0 (the thesis'
-zero integral) the 0.2 G deficit of the nominal model is a 25 N step on z that a loop limited
-by the 29 Hz sample and the AKF's lag (it underestimates fast rates until Q adapts) cannot
-catch: the platform falls out of the crank range within 0.5 s here. State xi = [flag, I (6)].
+force equals J_inv^T tau_hold (u_0 = F_hold - tau_c - tau_r; parameter bumpless = 1). With
+bumpless = 0 (the thesis' zero integral) the 0.2 G deficit of the nominal model is a 25 N
+step on z that a loop limited by the 29 Hz sample and the AKF's lag (it underestimates fast
+rates until Q adapts) cannot catch: the platform falls out of the crank range within 0.5 s
+here. State xi = [flag, I (6)].
 
 Default gains. The thesis' Kp0 = Ki0 = 100 I (section 5.6.1) were set for its model; here the
 nominal inertia at home is ~8.8 kg (translation) and ~0.15 kg m^2 (rotation), and at the 29 Hz
@@ -172,7 +173,8 @@ _META = {
     "Kr": (6, "", "switching gain (eq. 5.9)"),
     "eps": (6, "", "boundary-layer width of sat(s / eps) (eq. 5.10)"),
     "nominal_scale": (1, "", "nominal model = scale x true model (eq. 5.7)"),
-    "tau_hold": (6, "N.m", "crank torques applied when the law takes over (0: from zero)"),
+    "tau_hold": (6, "N.m", "crank torques applied when the law takes over"),
+    "bumpless": (1, "", "1 = first force J_inv^T tau_hold, 0 = integral from zero (thesis)"),
 }
 N_BASE = sum(size for size, _, _ in _META.values())
 
@@ -190,7 +192,7 @@ def start_force(dyn: ParallelDynamics, x_a: ca.SX, tau_hold: ca.SX) -> ca.SX:
     """The task force J_inv^T tau_hold the robot feels when the law takes over (bumpless start).
 
     At the first sample the integral term is set so that F_0 equals it (u_0 = F_hold - tau_c -
-    tau_r); tau_hold = 0 is the thesis' start from a zero integral."""
+    tau_r) when `bumpless` is 1; with 0 the integral starts from zero (the thesis)."""
     return dyn.task_force(x_a, tau_hold)
 
 
@@ -211,7 +213,13 @@ def base_defaults(
 
     scale = float(np.asarray(overrides.get("nominal_scale", 0.8)))
     hold = np.zeros(6) if hold_pose is None else holding_torque(hold_pose)
-    return {"dt": DT, **default_gains(dyn, scale), "nominal_scale": scale, "tau_hold": hold}
+    return {
+        "dt": DT,
+        **default_gains(dyn, scale),
+        "nominal_scale": scale,
+        "tau_hold": hold,
+        "bumpless": float(hold_pose is not None),
+    }
 
 
 def check_overrides(name: str, defaults: dict, overrides: dict) -> None:
@@ -239,7 +247,8 @@ def make_task_smc(
     tau_r = par["Kr"] * sat(s / par["eps"])
     u0 = start_force(dyn, x_a, par["tau_hold"]) - tau_c - tau_r
     started = xi[0] > 0.5
-    integral = ca.if_else(started, xi[1:7] + par["dt"] * s, (u0 - par["Kp"] * s) / par["Ki"])
+    first = ca.if_else(par["bumpless"] > 0.5, (u0 - par["Kp"] * s) / par["Ki"], par["dt"] * s)
+    integral = ca.if_else(started, xi[1:7] + par["dt"] * s, first)
     force = tau_c + par["Kp"] * s + par["Ki"] * integral + tau_r
     y = ca.vertcat(dyn.crank_torques(x_a, force), force, s, sv["e"])
     xi_next = ca.vertcat(1.0, integral)
