@@ -89,7 +89,7 @@ connections:
 record:
   period: 34.483 ms
   signals: [reference.y, reference.y_dot, robot.pose, robot.pose_dot, akf.pose, akf.rate,
-            camera.platform_rel, ctrl.force, ctrl.tau,
+            camera.platform_rel, ctrl.force, ctrl.tau, transformer.tau,
             ctrl.s, robot.theta]
 
 metrics:
