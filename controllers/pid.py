@@ -12,9 +12,8 @@ registry (used by the master-versus-libcosim benchmark).
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
 
-from controllers.spec import StepFunction
+from controllers.spec import StepFunction, parameter_ports
 from cosim.unit import Port
 
 
@@ -33,12 +32,7 @@ def make_pid(size: int = 6, **overrides: object) -> StepFunction:
         "kd": (n, "s", "derivative gain"),
         "u_max": (n, "", "output saturation"),
     }
-    parameters = tuple(
-        Port(
-            k, size_k, unit, desc, tuple(np.broadcast_to(np.asarray(defaults[k], float), (size_k,)))
-        )
-        for k, (size_k, unit, desc) in meta.items()
-    )
+    parameters = parameter_ports(meta, defaults)
     u, xi, p = ca.SX.sym("u", 2 * n), ca.SX.sym("xi", 2 * n + 1), ca.SX.sym("p", 1 + 4 * n)
     r, y = u[:n], u[n:]
     integral, e_prev, started = xi[:n], xi[n : 2 * n], xi[2 * n]

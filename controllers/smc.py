@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from controllers.serial_dynamics import SerialDynamics
-from controllers.spec import StepFunction
+from controllers.spec import StepFunction, parameter_ports
 from cosim.unit import Port
 from plant_exudyn.m20ia import M20iAParameters
 
@@ -75,7 +75,7 @@ def make_serial_smc(params: M20iAParameters | None = None, **overrides: object) 
     if unknown:
         raise KeyError(f"unknown SMC parameter(s) {sorted(unknown)}; known: {sorted(defaults)}")
     defaults.update(overrides)
-    parameters = _parameter_ports(defaults)
+    parameters = parameter_ports(_PARAMETERS, defaults)
     inputs = tuple(
         Port(n, 6, u, d)
         for n, u, d in (
@@ -103,23 +103,17 @@ def make_serial_smc(params: M20iAParameters | None = None, **overrides: object) 
     )
 
 
-def _parameter_ports(values: dict[str, object]) -> tuple[Port, ...]:
-    meta = {
-        "dt": (1, "s", "sample period"),
-        "zeta": (6, "1/s", "sliding-surface slope (eq. 6.5)"),
-        "Ks": (6, "N.m.s/rad", "proportional gain on s"),
-        "Ki": (6, "N.m/rad", "integral gain on s"),
-        "Kr": (6, "N.m", "switching gain"),
-        "phi": (6, "rad/s", "boundary-layer width of sat(s/phi)"),
-        "switching": (1, "", "0 = sgn (eq. 6.10), 1 = sat(s/phi)"),
-        "nominal_scale": (1, "", "nominal model = scale x plant model (eq. 6.8)"),
-        "tau_max": (6, "N.m", "torque saturation"),
-    }
-    ports = []
-    for name, (size, unit, desc) in meta.items():
-        start = np.broadcast_to(np.asarray(values[name], float), (size,))
-        ports.append(Port(name, size, unit, desc, tuple(float(v) for v in start)))
-    return tuple(ports)
+_PARAMETERS = {
+    "dt": (1, "s", "sample period"),
+    "zeta": (6, "1/s", "sliding-surface slope (eq. 6.5)"),
+    "Ks": (6, "N.m.s/rad", "proportional gain on s"),
+    "Ki": (6, "N.m/rad", "integral gain on s"),
+    "Kr": (6, "N.m", "switching gain"),
+    "phi": (6, "rad/s", "boundary-layer width of sat(s/phi)"),
+    "switching": (1, "", "0 = sgn (eq. 6.10), 1 = sat(s/phi)"),
+    "nominal_scale": (1, "", "nominal model = scale x plant model (eq. 6.8)"),
+    "tau_max": (6, "N.m", "torque saturation"),
+}
 
 
 def _build(model: SerialDynamics) -> ca.Function:

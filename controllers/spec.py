@@ -16,6 +16,7 @@ Conventions every StepFunction follows:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import casadi as ca
@@ -89,6 +90,18 @@ def pack(ports: tuple[Port, ...], values: dict[str, np.ndarray | float]) -> np.n
         arr = p.start_value() if v is None else np.broadcast_to(np.asarray(v, float), (p.size,))
         parts.append(np.asarray(arr, dtype=float))
     return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def parameter_ports(
+    meta: Mapping[str, tuple[int, str, str]], defaults: Mapping[str, object]
+) -> tuple[Port, ...]:
+    """Parameter ports in the order of `meta` (name -> (size, unit, description)), each with
+    its default from `defaults` broadcast to its size."""
+    ports = []
+    for name, (size, unit, desc) in meta.items():
+        start = np.broadcast_to(np.asarray(defaults[name], float), (size,))
+        ports.append(Port(name, size, unit, desc, tuple(float(v) for v in start)))
+    return tuple(ports)
 
 
 def unpack(ports: tuple[Port, ...], vector: np.ndarray) -> dict[str, np.ndarray]:

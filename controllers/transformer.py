@@ -37,7 +37,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from controllers.spec import StepFunction
+from controllers.spec import StepFunction, parameter_ports
 from cosim.unit import Port
 
 
@@ -102,10 +102,7 @@ def make_transformer(
         "tau_i0": (6, "N.m", "integral torque the built-in PID starts with (its preload)"),
         "pose0": (6, "", "initial pose guess of the forward kinematics [m, rad]"),
     }
-    parameters = []
-    for name, (size, unit, desc) in meta.items():
-        start = np.broadcast_to(np.asarray(defaults[name], float), (size,))
-        parameters.append(Port(name, size, unit, desc, tuple(float(v) for v in start)))
+    parameters = parameter_ports(meta, defaults)
     return StepFunction(
         name="rss_transformer",
         description="torque-to-position transformer of the 6-RSS robot (eq. 5.49)",
@@ -119,6 +116,6 @@ def make_transformer(
             Port("tau", 6, "N.m", "external crank torques tau_ex = J_inv^-T F"),
             Port("pose", 6, "", "forward kinematics of theta [m, rad]"),
         ),
-        parameters=tuple(parameters),
+        parameters=parameters,
         initial_state=(0.0,) * 19,
     )
