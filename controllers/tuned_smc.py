@@ -1,0 +1,214 @@
+"""Task-space SMC with Kp, Ki auto-tuned per axis by a neural identifier (thesis 5.5.2-5.5.3).
+
+The law is the SMC of controllers/task_smc.py (eqs. 5.4-5.10) with the PI part of eq. 5.8 in
+the incremental form that eq. 5.22 implies (DESIGN.md section 13):
+
+    Du_n(k) = Kp_n(k) (s_n(k) - s_n(k-1)) + Ki_n(k) T s_n(k),   u_n(k) = u_n(k-1) + Du_n(k)
+
+which equals task_smc's Kp s + Ki I for constant gains (same bumpless start). Each axis n has
+its own identifier (an RBF, BP or single-neuron network: `Identifier`) that predicts the
+normalised pose from the previous increment and pose, x_n = [Du_n(k-1) / U_n,
+(X_an(k-1) - home_n) / P_n], target (X_an(k) - home_n) / P_n (eq. 5.14), trained by the
+momentum gradient rule of eq. 5.15 with derivatives by CasADi's AD (eq. 5.16 for the RBF).
+Its input derivative is the Jacobian estimate dX_a/dDu of eq. 5.17; the gains follow
+eqs. 5.18-5.22.
+
+Normalisation. In SI units the raw increments of eq. 5.20 are ~1e-8 per step, so the gradient
+is taken in normalised variables: e~ = e gamma / eps (the error relative to Theorem 1's bound
+eps / gamma), s~ = s / eps, gains relative to their initial values, and the Jacobian relative
+to the nominal one-sample sensitivity T^2 / (2 m_n) of the axis' nominal inertia m_n, which
+is what U_n = 2 m_n P_n / T^2 makes the network's own input derivative J~:
+
+    Kp_n <- Kp_n + eta_n Kp0_n e~_n J~_n (s~_n(k) - s~_n(k-1))
+    Ki_n <- Ki_n + eta_n Ki0_n e~_n J~_n s~_n(k)
+
+then clipped to [gain_min, gain_max] times the initial gain (default 0.25..4: with the
+default rates lambda_p T = 0.21, 4 Kp0 keeps the discrete loop's Kp T / m below 2).
+
+Learning-rate bounds (what replaces eqs. 5.32-5.35, enforced at every sample and per axis).
+With Dtheta = mu e* g (g = dX_f/dtheta), eqs. 5.32/5.33 reduce to a condition between mu(k)
+and mu(k-1), and in eqs. 5.34/5.35 eta cancels out of DV2; eq. 5.44 sums reciprocals. The
+readings used instead are the linearised one-step decrease of each Lyapunov term:
+- identifier: the a-posteriori error is e* (1 - mu ||g||^2); |.| < |e*| needs
+  0 < mu ||g||^2 < 2 (2 (1 + alpha) with momentum). Enforced: mu_n = min(mu, 1 / ||g_n||^2).
+- gains: the increment changes Du by eta e~ J~ (Kp0 Ds~ Ds + Ki0 T s~ s), which changes the
+  next error by -J Du, so e' = e (1 - eta G) with
+  G = J~^2 (T^2 / 2 m) gamma (Kp0 Ds~^2 + Ki0 T s~^2); E of eq. 5.18 decreases for
+  0 < eta G < 2. Enforced: eta_n = min(eta, 1 / G_n).
+
+State xi = [flag, u(6), s(6), Du(6), X_a(6), Kp(6), Ki(6), theta(6 n), theta_prev(6 n)]
+(`state_slices`); theta is stored axis after axis. The first sample applies the start force
+(as task_smc), sets Du = 0 and does not learn (nothing to learn from yet).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from controllers import task_smc as ts
+from controllers.parallel_dynamics import ParallelDynamics
+from controllers.spec import StepFunction
+from cosim.unit import Port
+
+POSE_SCALE = (0.03, 0.03, 0.03, 0.06, 0.06, 0.06)  # m, rad: the chapter-5 motion amplitude
+
+_TUNING_META = {
+    "mu": (1, "", "identifier learning rate (eq. 5.16), upper limit of mu_n"),
+    "eta": (1, "", "gain learning rate (eq. 5.20), upper limit of eta_n"),
+    "alpha": (1, "", "momentum coefficient (eq. 5.15)"),
+    "gain_min": (1, "", "lower gain limit, times the initial gain"),
+    "gain_max": (1, "", "upper gain limit, times the initial gain"),
+    "pose_scale": (6, "", "pose normalisation P_n of the identifier [m, rad]"),
+    "force_scale": (6, "", "increment normalisation U_n = 2 m_n P_n / T^2 [N, N m]"),
+    "inertia": (6, "", "nominal inertia m_n of the Jacobian scale T^2 / (2 m_n)"),
+}
+META = {**ts._META, **_TUNING_META}
+
+
+@dataclass(frozen=True)
+class Identifier:
+    """One axis' network: X_f~ = predict(x~, theta), x~ = [Du~, X_a~] (normalised)."""
+
+    name: str
+    theta0: tuple[float, ...]
+    predict: Callable[[ca.SX, ca.SX], ca.SX]
+    project: Callable[[ca.SX], ca.SX] = lambda theta: theta  # e.g. a floor on RBF widths
+    mu: float = 0.2
+    eta: float = 0.2
+    alpha: float = 0.05
+
+    @property
+    def n_theta(self) -> int:
+        return len(self.theta0)
+
+
+def state_slices(n_theta: int) -> dict[str, slice]:
+    """Where each quantity lives in xi (module docstring)."""
+    sizes = {"flag": 1, "u": 6, "s": 6, "du": 6, "x": 6, "Kp": 6, "Ki": 6}
+    sizes |= {"theta": 6 * n_theta, "theta_prev": 6 * n_theta}
+    out, k = {}, 0
+    for name, size in sizes.items():
+        out[name] = slice(k, k + size)
+        k += size
+    return out
+
+
+def output_ports() -> tuple[Port, ...]:
+    return ts.output_ports() + (
+        Port("Kp", 6, "", "current proportional gains (eq. 5.19)"),
+        Port("Ki", 6, "", "current integral gains (eq. 5.19)"),
+        Port("mu", 6, "", "identifier learning rate used at this sample (bounded)"),
+        Port("eta", 6, "", "gain learning rate used at this sample (bounded)"),
+    )
+
+
+def split(p: ca.SX) -> dict[str, ca.SX]:
+    out, k = {}, 0
+    for name, (size, _, _) in META.items():
+        out[name] = p[k] if size == 1 else p[k : k + size]
+        k += size
+    return out
+
+
+def _learn(ident: Identifier, x: ca.SX, target: ca.SX, theta: ca.SX, prev: ca.SX, par):
+    """One identifier update (eqs. 5.14-5.16): new theta, bounded mu, and the Jacobian J~."""
+    xs, ts_ = ca.SX.sym("x", 2), ca.SX.sym("theta", ident.n_theta)
+    out = ident.predict(xs, ts_)
+    grad = ca.Function("grad", [xs, ts_], [out, ca.gradient(out, ts_)])
+    dxf = ca.Function("dxf", [xs, ts_], [ca.gradient(out, xs)[0]])
+    y, g = grad(x, theta)
+    e_star = target - y
+    mu = ca.fmin(par["mu"], 1.0 / ca.dot(g, g))
+    new = ident.project(theta + mu * e_star * g + par["alpha"] * (theta - prev))
+    return new, mu, dxf(x, new)
+
+
+def _tune(kp, ki, j, e, s, s_prev, par, n):
+    """Gain increments of eqs. 5.18-5.22 in normalised form, bounded eta (module docstring)."""
+    kp0, ki0, gam, eps, dt = par["Kp"][n], par["Ki"][n], par["gamma"][n], par["eps"][n], par["dt"]
+    e_n, s_n, ds_n = e * gam / eps, s / eps, (s - s_prev) / eps
+    g = j**2 * dt**2 / (2.0 * par["inertia"][n]) * gam * (kp0 * ds_n**2 + ki0 * dt * s_n**2)
+    eta = ca.fmin(par["eta"], 1.0 / g)
+    lo, hi = par["gain_min"], par["gain_max"]
+    kp = ca.fmin(ca.fmax(kp + eta * kp0 * e_n * j * ds_n, lo * kp0), hi * kp0)
+    ki = ca.fmin(ca.fmax(ki + eta * ki0 * e_n * j * s_n, lo * ki0), hi * ki0)
+    return kp, ki, eta
+
+
+def _defaults(dyn, ident: Identifier, overrides, hold_pose) -> dict[str, object]:
+    d = ts.base_defaults(dyn, overrides, hold_pose)
+    m = ts.nominal_inertia(dyn, float(d["nominal_scale"]))
+    scale = np.asarray(overrides.get("pose_scale", POSE_SCALE), float)
+    dt = float(np.asarray(overrides.get("dt", d["dt"])))
+    d |= {"mu": ident.mu, "eta": ident.eta, "alpha": ident.alpha, "gain_min": 0.25}
+    d |= {"gain_max": 4.0, "pose_scale": scale, "inertia": m, "force_scale": 2 * m * scale / dt**2}
+    return d
+
+
+def make_tuned_smc(
+    ident: Identifier,
+    name: str,
+    description: str,
+    dyn: ParallelDynamics | None = None,
+    hold_pose: Sequence[float] | None = None,
+    **overrides,
+) -> StepFunction:
+    """The auto-tuned task SMC with identifier `ident`; `overrides` replace parameter defaults."""
+    dyn = dyn or ParallelDynamics()
+    defaults = _defaults(dyn, ident, overrides, hold_pose)
+    ts.check_overrides(name, defaults, overrides)
+    defaults.update(overrides)
+    nt = ident.n_theta
+    sl = state_slices(nt)
+    n_p = sum(size for size, _, _ in META.values())
+    u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", sl["theta_prev"].stop), ca.SX.sym("p", n_p)
+    par = split(p)
+    sv = ts.sliding(u, par["gamma"])
+    s, e, x_a = sv["s"], sv["e"], ts.model_pose(sv["x_a"])
+    tau_c = par["nominal_scale"] * ts.nominal_force(
+        dyn, x_a, sv["xd_a"], sv["xr_dot"], sv["xr_ddot"]
+    )
+    tau_r = par["Kr"] * ts.sat(s / par["eps"])
+    u0 = ts.start_force(dyn, x_a, par["tau_hold"]) - tau_c - tau_r
+    u_first = ca.if_else(par["bumpless"] > 0.5, u0, par["Kp"] * s + par["Ki"] * (par["dt"] * s))
+    started = xi[0] > 0.5
+    s_prev, x_prev = xi[sl["s"]], xi[sl["x"]]
+    pose_n = (sv["x_a"] - ca.DM(ts.HOME)) / par["pose_scale"]
+    prev_n = (x_prev - ca.DM(ts.HOME)) / par["pose_scale"]
+    du_n = xi[sl["du"]] / par["force_scale"]
+    theta, theta_prev = xi[sl["theta"]], xi[sl["theta_prev"]]
+    new_theta, kp, ki, mus, etas = [], [], [], [], []
+    for n in range(6):
+        blk = slice(n * nt, (n + 1) * nt)
+        x_in = ca.vertcat(du_n[n], prev_n[n])
+        th, mu, j = _learn(ident, x_in, pose_n[n], theta[blk], theta_prev[blk], par)
+        k_p, k_i, eta = _tune(xi[sl["Kp"]][n], xi[sl["Ki"]][n], j, e[n], s[n], s_prev[n], par, n)
+        new_theta.append(ca.if_else(started, th, theta[blk]))
+        kp.append(ca.if_else(started, k_p, par["Kp"][n]))
+        ki.append(ca.if_else(started, k_i, par["Ki"][n]))
+        mus.append(ca.if_else(started, mu, par["mu"]))
+        etas.append(ca.if_else(started, eta, par["eta"]))
+    kp, ki = ca.vertcat(*kp), ca.vertcat(*ki)
+    du = kp * (s - s_prev) + ki * (par["dt"] * s)
+    u_k = ca.if_else(started, xi[sl["u"]] + du, u_first)
+    force = tau_c + u_k + tau_r
+    y = ca.vertcat(dyn.crank_torques(x_a, force), force, s, e, kp, ki, *mus, *etas)
+    du_k = ca.if_else(started, du, ca.DM.zeros(6))
+    xi_next = ca.vertcat(1.0, u_k, s, du_k, sv["x_a"], kp, ki, *new_theta, theta)
+    fun = ca.Function(name, [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"])
+    xi0 = np.zeros(sl["theta_prev"].stop)
+    xi0[sl["Kp"]], xi0[sl["Ki"]] = defaults["Kp"], defaults["Ki"]
+    xi0[sl["theta"]] = xi0[sl["theta_prev"]] = np.tile(ident.theta0, 6)
+    return StepFunction(
+        name=name,
+        description=description,
+        function=fun,
+        inputs=ts.input_ports(),
+        outputs=output_ports(),
+        parameters=ts.parameter_ports(defaults, META),
+        initial_state=tuple(float(v) for v in xi0),
+    )
