@@ -17,6 +17,9 @@ _FACTORIES: dict[str, tuple[str, str]] = {
     "pid": ("controllers.pid", "make_pid"),
     "task_smc": ("controllers.task_smc", "make_task_smc"),
     "rss_transformer": ("controllers.transformer", "make_transformer"),
+    "rbf_smc": ("controllers.rbf_tuner", "make_rbf_smc"),
+    "bp_smc": ("controllers.bp_tuner", "make_bp_smc"),
+    "sn_smc": ("controllers.sn_tuner", "make_sn_smc"),
 }
 
 
