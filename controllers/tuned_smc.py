@@ -37,8 +37,9 @@ readings used instead are the linearised one-step decrease of each Lyapunov term
   0 < eta G < 2. Enforced: eta_n = min(eta, 1 / G_n).
 
 State xi = [flag, u(6), s(6), Du(6), X_a(6), Kp(6), Ki(6), theta(6 n), theta_prev(6 n)]
-(`state_slices`); theta is stored axis after axis. The first sample applies the start force
-(as task_smc), sets Du = 0 and does not learn (nothing to learn from yet).
+(`state_slices`); theta is stored axis after axis. Outputs: task_smc's, then Kp_k, Ki_k, mu_k,
+eta_k (the gains and learning rates of the sample; FMI names differ from the parameters').
+The first sample applies the start force (as task_smc), sets Du = 0 and does not learn.
 """
 
 from __future__ import annotations
@@ -99,10 +100,10 @@ def state_slices(n_theta: int) -> dict[str, slice]:
 
 def output_ports() -> tuple[Port, ...]:
     return ts.output_ports() + (
-        Port("Kp", 6, "", "current proportional gains (eq. 5.19)"),
-        Port("Ki", 6, "", "current integral gains (eq. 5.19)"),
-        Port("mu", 6, "", "identifier learning rate used at this sample (bounded)"),
-        Port("eta", 6, "", "gain learning rate used at this sample (bounded)"),
+        Port("Kp_k", 6, "", "proportional gains Kp(k) of this sample (eq. 5.19)"),
+        Port("Ki_k", 6, "", "integral gains Ki(k) of this sample (eq. 5.19)"),
+        Port("mu_k", 6, "", "identifier learning rate used at this sample (bounded)"),
+        Port("eta_k", 6, "", "gain learning rate used at this sample (bounded)"),
     )
 
 
