@@ -91,7 +91,8 @@ def run_comparison(plan: Plan, folder: Path, progress: bool = True, stop_ns: int
     lines = [f"# {title}", "", f"Variants: {', '.join(results)}.", ""]
     for metric in cfg.tables:
         if all(metric in m for m in runs.values()):
-            lines += [comparison_table(runs, metric, title=metric), ""]
+            stats = tuple(plan.scenario.metrics[metric].stats)
+            lines += [comparison_table(runs, metric, stats=stats, title=metric), ""]
     (folder / "comparison.md").write_text("\n".join(lines))
     summary = {"variants": {n: str(r.folder) for n, r in results.items()}, "metrics": runs}
     (folder / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -10,6 +10,7 @@ import pytest
 
 from cosim.compare import run_comparison
 from cosim.errors import ScenarioError
+from cosim.report import format_number
 from cosim.scenario.apply import plan_scenario
 
 BASE = """
@@ -51,6 +52,10 @@ def test_variants_run_and_are_tabulated(tmp_path):
     table = (tmp_path / "out" / "comparison.md").read_text()
     header = next(line for line in table.splitlines() if "small" in line and "large" in line)
     assert header.index("small") < header.index("large")
+    assert "n/a" not in table  # the metric's own stats (rms) are tabulated
+    for name in ("small", "large"):
+        rms = results[name].metrics["level"]["components"]["1"]["rms"]
+        assert format_number(rms) in table
     summary = json.loads((tmp_path / "out" / "comparison.json").read_text())
     assert set(summary["metrics"]) == {"small", "large"}
     assert (tmp_path / "out" / "wave.png").exists()
