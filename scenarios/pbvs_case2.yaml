@@ -30,10 +30,10 @@ units:
     build: {pose0: [0, 0, 0.116, 0, 0, 0]}
 
 metrics:
-  control_effort:            # Fig. 5.11: the control signals' RMS (no `minus`: RMSE = RMS)
+  control_effort:            # Fig. 5.11: RMS of the control signals (crank torques)
     signal: ctrl.tau
     window: [10 s]
-    stats: [mae, rmse]
+    stats: [rms]
     unit: N.m
     labels: [Crank 1, Crank 2, Crank 3, Crank 4, Crank 5, Crank 6]
 
