@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import exudyn as exu
 import numpy as np
@@ -157,8 +158,8 @@ class ParallelRobotUnit(Unit):
         input_mode: str = "position",
         substeps: int = 1,
         solver: str = "Newmark",
-        geometry: RSSGeometry | None = None,
-        mandrel: YMandrel | None = None,
+        geometry: RSSGeometry | Mapping[str, Any] | None = None,
+        mandrel: YMandrel | Mapping[str, Any] | None = None,
         layout: str = DEFAULT_LAYOUT,
         newton_tolerance: float = DEFAULT_NEWTON_TOLERANCE,
     ):
@@ -178,6 +179,11 @@ class ParallelRobotUnit(Unit):
             solver="NewmarkIndex3" if solver == "Newmark" else solver,
             newton_relative_tolerance=newton_tolerance,
         )
+        # scenarios give geometry and mandrel as mappings of their dataclass fields (SI, rad)
+        if isinstance(geometry, Mapping):
+            geometry = RSSGeometry(**geometry)
+        if isinstance(mandrel, Mapping):
+            mandrel = YMandrel(**mandrel)
         self.geometry = geometry or RSSGeometry()
         self.mandrel = mandrel or YMandrel()
         check_fit(self.mandrel)

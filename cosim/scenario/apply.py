@@ -58,6 +58,8 @@ def wire(scenario: Scenario, data: dict, path: Path, problems: Problems) -> Plan
     _check_time(scenario, problems)
     for name, cfg in scenario.units.items():
         _add_unit(system, name, cfg, scenario, path.parent, problems)
+        if name not in system.units:  # its problem is reported; do not repeat it per reference
+            problems.broken_units.add(name)
     for i, item in enumerate(scenario.connections):
         _connect(system, item, f"connections[{i}]", problems)
     try:
@@ -155,6 +157,8 @@ def _connect(system: SystemStructure, item, where: str, problems: Problems) -> N
     except ValueError as e:
         problems.add(where, str(e))
         return
+    if {src, dst} & problems.broken_units:
+        return
     conn = Connection(src, sp, dst, dp, item.delay)
     found = check_connection(system, conn)
     for message in found:
@@ -200,6 +204,8 @@ def _signal(system: SystemStructure, text: str, where: str, problems: Problems):
         problems.add(where, str(e))
         return None
     entry = system.units.get(unit)
+    if entry is None and unit in problems.broken_units:
+        return None
     if entry is None:
         problems.add(where, f"unknown unit {unit!r} (known: {', '.join(system.units)})")
         return None

@@ -45,6 +45,7 @@ def merge(base: Any, over: Any, path: tuple, origin: dict, file: str) -> Any:
                 del out[key]
                 continue
             out[key] = merge(base.get(key), value, sub, origin, file)
+            origin[sub] = file  # this file touched the key: problems at it name this file
         return out
     _mark(over, path, origin, file)
     return over

@@ -25,6 +25,7 @@ class Problems(list):
         super().__init__()
         self.file = file
         self.origin = origin
+        self.broken_units: set[str] = set()  # reported once; references to them stay quiet
 
     def add(self, path: str, message: str) -> None:
         file = self.origin(path) if self.origin else self.file
