@@ -27,6 +27,7 @@ time: {start: 0 s, stop: 30 s, step: 1 ms}
 units:
   reference:
     kind: fourier
+    period: 34.483 ms        # read only by the 29 Hz controller (and the 29 Hz record)
     options: {size: 6, harmonics: 5}
     parameters:
       omega0: 0.1                                            # rad/s
@@ -45,6 +46,7 @@ units:
       pose0: [0, 0, 0.118, 0, 0, 0]
   base_pose:
     kind: constant
+    period: 34.483 ms        # read only by the 29 Hz camera
     options: {size: 6}
     parameters: {value: 0.0}
   camera:

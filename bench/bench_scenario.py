@@ -1,10 +1,12 @@
-"""Real-time factor of the main scenario, and where its time goes.
+"""Real-time factor of a scenario, and where its time goes.
 
-    .venv/bin/python bench/bench_serial_smc.py [--seconds 5] [--repeat 3]
+    .venv/bin/python bench/bench_scenario.py [SCENARIO] [--variant NAME] [--seconds 5]
 
-Runs scenarios/serial_smc.yaml through the master (recording to a temporary folder exactly as
-`cosim run` does) and prints the real-time factor (target >= 20x on one core), then the cost
-per 1 ms step of each unit's calls and of the master itself, measured in the same process.
+Runs the scenario (default scenarios/serial_smc.yaml; for a comparison, one variant) through
+the master, recording to a temporary folder exactly as `cosim run` does, and prints the
+real-time factor (targets: serial_smc >= 20x, pbvs_case2 >= 10x, on one core), then the cost
+per base step of each unit's calls and of the master itself, measured in the same process.
+Setup (Exudyn model, FMU instantiation) is not timed.
 """
 
 from __future__ import annotations
@@ -23,9 +25,20 @@ from cosim.time import to_ns
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "serial_smc.yaml"
 
 
-def timed_run(seconds: float, instrument: bool) -> tuple[float, Counter]:
+def load(path: Path, variant: str | None):
+    plan = plan_scenario(path)
+    if variant is not None:
+        return plan.variants[variant]
+    if plan.variants:
+        return next(iter(plan.variants.values()))
+    return plan
+
+
+def timed_run(
+    path: Path, variant: str | None, seconds: float, instrument: bool
+) -> tuple[float, Counter]:
     """Wall time of the stepping loop (setup excluded) and, if asked, per-call totals."""
-    plan = plan_scenario(SCENARIO)
+    plan = load(path, variant)
     totals: Counter = Counter()
     if instrument:
         for name, entry in plan.system.units.items():
@@ -56,17 +69,23 @@ def timed_run(seconds: float, instrument: bool) -> tuple[float, Counter]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("scenario", type=Path, nargs="?", default=SCENARIO)
+    ap.add_argument("--variant", help="variant of a comparison scenario (default: the first)")
     ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per run")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    walls = [timed_run(args.seconds, False)[0] for _ in range(args.repeat)]
+    run = (args.scenario, args.variant, args.seconds)
+    walls = [timed_run(*run, False)[0] for _ in range(args.repeat)]
     best = min(walls)
-    steps = round(args.seconds * 1000)
-    print(f"serial_smc: {args.seconds:g} s simulated, best of {args.repeat}: {best:.3f} s wall")
-    print(f"  real-time factor {args.seconds / best:.1f}x  (target >= 20x)")
-    print(f"  {best / steps * 1e6:.1f} us per 1 ms step (all units + master + recording)")
-    wall, totals = timed_run(args.seconds, True)
-    print("per 1 ms step, instrumented run (us):")
+    plan = load(args.scenario, args.variant)
+    step_s = plan.scenario.time.step / 1e9
+    steps = round(args.seconds / step_s)
+    label = plan.scenario.name + (f" [{args.variant}]" if args.variant else "")
+    print(f"{label}: {args.seconds:g} s simulated, best of {args.repeat}: {best:.3f} s wall")
+    print(f"  real-time factor {args.seconds / best:.1f}x")
+    print(f"  {best / steps * 1e6:.1f} us per {step_s * 1e3:g} ms base step (all units + master)")
+    wall, totals = timed_run(*run, True)
+    print(f"per {step_s * 1e3:g} ms base step, instrumented run (us):")
     for key, total in totals.most_common():
         print(f"  {key:28s} {total / steps * 1e6:7.1f}")
     units = sum(totals.values())
