@@ -1,6 +1,9 @@
 """Cost of one photogrammetry frame and of one AKF step (run on demand, prints numbers).
 
 python bench/bench_sensor_akf.py
+
+The AKF is timed twice: its CasADi function evaluated in Python, and its exported FMU as a unit
+stepped by the master at 29 Hz (set inputs + doStep + get outputs, what a scenario pays).
 """
 
 from __future__ import annotations
@@ -63,6 +66,32 @@ def bench_akf() -> None:
         )
 
 
+def bench_akf_fmu() -> None:
+    """The AKF FMU in the master: a 29 Hz pose source -> akf, 2000 samples (the source and
+    the FMU instantiation are included in the time)."""
+    from cosim.execution import Execution
+    from cosim.system import SystemStructure
+    from cosim.units.fmu import FmuUnit
+    from cosim.units.signals import Sinusoid
+    from fmus.build import build_fmu
+
+    period = 34_483_000
+    for window in (20, 80):
+        path = build_fmu(make_akf(window=window), 2)
+        system = SystemStructure()
+        system.add(Sinusoid("pose", size=6), period)
+        system.add(FmuUnit("akf", path), period, initial_inputs={"valid": np.ones(1)})
+        system.connect("pose", "y", "akf", "z")
+        n = 2000
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            Execution(system, 0, n * period).run()
+            best = min(best, time.perf_counter() - t0)
+        print(f"AKF FMU N = {window:2d} in the master: {best / n * 1e6:.1f} us per 29 Hz step")
+
+
 if __name__ == "__main__":
     bench_sensor()
     bench_akf()
+    bench_akf_fmu()
