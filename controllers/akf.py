@@ -48,7 +48,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from controllers.spec import StepFunction
+from controllers.spec import StepFunction, slices
 from cosim.unit import Port
 
 DT = 0.034483  # s, C-Track 780 sample period (29 Hz)
@@ -66,12 +66,7 @@ Q_RULES = ("recursion", "estimate")
 def state_layout(window: int) -> dict[str, slice]:
     """Where each part of the filter state lives in xi (P column-major, buffers oldest first)."""
     sizes = {"flag": 1, "psi": 12, "P": 144, "q": 12, "zbar": 12}
-    sizes |= {"zeta": 12 * window, "delta": 12 * window}
-    out, k = {}, 0
-    for key, n in sizes.items():
-        out[key] = slice(k, k + n)
-        k += n
-    return out
+    return slices(sizes | {"zeta": 12 * window, "delta": 12 * window})
 
 
 def _wrap(a: ca.SX) -> ca.SX:

@@ -104,6 +104,21 @@ def parameter_ports(
     return tuple(ports)
 
 
+def slices(sizes: Mapping[str, int]) -> dict[str, slice]:
+    """Consecutive slices of one vector made of named parts of the given sizes, in order
+    (the layout of a state xi or a parameter vector p)."""
+    out, k = {}, 0
+    for name, n in sizes.items():
+        out[name] = slice(k, k + n)
+        k += n
+    return out
+
+
+def split_symbols(v: ca.SX, sizes: Mapping[str, int]) -> dict[str, ca.SX]:
+    """Named parts of a symbolic vector; parts of size 1 as scalars."""
+    return {name: v[s.start] if sizes[name] == 1 else v[s] for name, s in slices(sizes).items()}
+
+
 def unpack(ports: tuple[Port, ...], vector: np.ndarray) -> dict[str, np.ndarray]:
     """Split a concatenated vector into named ports."""
     out, k = {}, 0

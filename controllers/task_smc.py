@@ -52,7 +52,7 @@ import casadi as ca
 import numpy as np
 
 from controllers.parallel_dynamics import ParallelDynamics
-from controllers.spec import StepFunction
+from controllers.spec import StepFunction, split_symbols
 from cosim.unit import Port
 
 DT = 0.034483  # s, the sensor (and controller) sample period, 29 Hz
@@ -181,11 +181,7 @@ N_BASE = sum(size for size, _, _ in _META.values())
 
 def split_parameters(p: ca.SX) -> dict[str, ca.SX]:
     """The named slices of the shared parameter vector (layout of _META)."""
-    out, k = {}, 0
-    for name, (size, _, _) in _META.items():
-        out[name] = p[k] if size == 1 else p[k : k + size]
-        k += size
-    return out
+    return split_symbols(p, {name: size for name, (size, _, _) in _META.items()})
 
 
 def start_force(dyn: ParallelDynamics, x_a: ca.SX, tau_hold: ca.SX) -> ca.SX:

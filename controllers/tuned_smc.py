@@ -52,7 +52,7 @@ import numpy as np
 
 from controllers import task_smc as ts
 from controllers.parallel_dynamics import ParallelDynamics
-from controllers.spec import StepFunction
+from controllers.spec import StepFunction, slices, split_symbols
 from cosim.unit import Port
 
 POSE_SCALE = (0.03, 0.03, 0.03, 0.06, 0.06, 0.06)  # m, rad: the chapter-5 motion amplitude
@@ -90,12 +90,7 @@ class Identifier:
 def state_slices(n_theta: int) -> dict[str, slice]:
     """Where each quantity lives in xi (module docstring)."""
     sizes = {"flag": 1, "u": 6, "s": 6, "du": 6, "x": 6, "Kp": 6, "Ki": 6}
-    sizes |= {"theta": 6 * n_theta, "theta_prev": 6 * n_theta}
-    out, k = {}, 0
-    for name, size in sizes.items():
-        out[name] = slice(k, k + size)
-        k += size
-    return out
+    return slices(sizes | {"theta": 6 * n_theta, "theta_prev": 6 * n_theta})
 
 
 def output_ports() -> tuple[Port, ...]:
@@ -108,11 +103,7 @@ def output_ports() -> tuple[Port, ...]:
 
 
 def split(p: ca.SX) -> dict[str, ca.SX]:
-    out, k = {}, 0
-    for name, (size, _, _) in META.items():
-        out[name] = p[k] if size == 1 else p[k : k + size]
-        k += size
-    return out
+    return split_symbols(p, {name: size for name, (size, _, _) in META.items()})
 
 
 def _learn(ident: Identifier, x: ca.SX, target: ca.SX, theta: ca.SX, prev: ca.SX, par):
