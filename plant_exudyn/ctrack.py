@@ -7,8 +7,13 @@ hidden (the occlusion hook). Pixel noise is added to the projections (eq. 3.1), 
 triangulated, and the pose comes from the rigid fit (eqs. 3.2-3.4). Fewer than 3 usable or
 collinear reflectors -> the target's sample is invalid (no pose is produced at all).
 
+A frame is computed for all reflectors of all targets at once (one projection per camera, one
+batched triangulation, one batched rigid fit): for ~20 points numpy's cost per call, not the
+arithmetic, is what a frame costs.
+
 Noise comes from the caller's numpy Generator; every frame draws the same amount of noise
-(all reflectors, both cameras) whatever is visible, so the random stream never shifts.
+(all reflectors, both cameras) whatever is visible, so the random stream never shifts. The
+draws are, in target order, one (2 cameras, n reflectors, 2 image axes) block per target.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import numpy as np
 
 from plant_exudyn.photogrammetry import CameraConfig, DualCamera
 from plant_exudyn.poses import pose_to_transform
-from plant_exudyn.reflectors import COLLINEAR_TOL, ReflectorTarget, fit_rigid, line_spread
+from plant_exudyn.reflectors import COLLINEAR_TOL, ReflectorTarget, fit_rigid_batch, line_spread
 
 
 @dataclass(frozen=True)
@@ -66,10 +71,12 @@ class WorkingVolume:
 
 @dataclass(frozen=True)
 class Frame:
-    """One target's sample: ^sT_body (4x4) if valid, else None; how many reflectors were used."""
+    """One target's sample: ^sT_body (4x4) if valid, else None; how many reflectors were used;
+    the true ^sT_body the sample was taken from (noise-free reference)."""
 
     transform: np.ndarray | None
     n_used: int
+    true_transform: np.ndarray | None = None
 
     @property
     def valid(self) -> bool:
@@ -96,6 +103,10 @@ class CTrackSensor:
         if len(set(names)) != len(names):
             raise ValueError(f"sensor: duplicate target names in {names}")
         self.targets = {t.name: t for t in targets}
+        sizes = [t.size for t in targets]
+        self._bounds = np.cumsum([0, *sizes])
+        self._noise_index = _noise_index(sizes)
+        self._model_points = np.concatenate([t.array for t in targets])
         self.camera = DualCamera(camera)
         self.placement = placement or SensorPlacement()
         self.world_from_sensor = self.placement.transform()
@@ -122,18 +133,28 @@ class CTrackSensor:
     ) -> np.ndarray:
         """(n,) mask of reflectors of `name` that both cameras see, face and that are not hidden."""
         target = self.targets[name]
-        r, p = sensor_from_body[:3, :3], sensor_from_body[:3, 3]
-        pts = target.array @ r.T + p
+        pts = target.array @ sensor_from_body[:3, :3].T + sensor_from_body[:3, 3]
         mask = np.all(self.camera.seen(pts), axis=0)
+        self._restrict(target, mask, pts, sensor_from_body, hidden)
+        return mask
+
+    def _restrict(
+        self,
+        target: ReflectorTarget,
+        mask: np.ndarray,
+        pts: np.ndarray,
+        sensor_from_body: np.ndarray,
+        hidden: np.ndarray | None,
+    ) -> None:
+        """Clear (in place) the seen reflectors of `target` that face away or are hidden."""
         normals = target.normal_array
         if normals is not None:
-            n_s = normals @ r.T
+            n_s = normals @ sensor_from_body[:3, :3].T
             to_cam = self.camera.centres[:, None, :] - pts[None, :, :]
             cos = np.einsum("nk,jnk->jn", n_s, to_cam) / np.linalg.norm(to_cam, axis=2)
             mask &= np.all(cos >= np.cos(target.max_incidence), axis=0)
         if hidden is not None:
             mask &= ~(np.asarray(hidden, dtype=float) > 0.5)
-        return mask
 
     def measure(
         self,
@@ -145,16 +166,47 @@ class CTrackSensor:
         """One frame for every target, from true world poses [x, y, z, alpha, beta, gamma]."""
         sigma = self.camera.config.pixel_noise if pixel_noise is None else float(pixel_noise)
         hidden = hidden or {}
-        frames = {}
-        for name, target in self.targets.items():
-            noise = rng.standard_normal((2, target.size, 2)) * sigma
-            t_sb = self.sensor_from_world @ pose_to_transform(np.asarray(true_poses[name], float))
-            used = self.usable(name, t_sb, hidden.get(name))
-            model = target.array[used]
-            if len(model) < 3 or line_spread(model) < COLLINEAR_TOL:
-                frames[name] = Frame(None, int(used.sum()))
-                continue
-            pts = model @ t_sb[:3, :3].T + t_sb[:3, 3]
-            uv = self.camera.project(pts) + noise[:, used, :]
-            frames[name] = Frame(fit_rigid(model, self.camera.triangulate(uv)), len(model))
-        return frames
+        noise = (rng.standard_normal(self._noise_index.size) * sigma)[self._noise_index]
+        targets = list(self.targets.values())
+        t_sb, pts = [], []
+        for target in targets:
+            t = self.sensor_from_world @ pose_to_transform(
+                np.asarray(true_poses[target.name], float)
+            )
+            t_sb.append(t)
+            pts.append(target.array @ t[:3, :3].T + t[:3, 3])
+        pts_s = np.concatenate(pts) if len(pts) > 1 else pts[0]
+        pts_c = self.camera.to_camera(pts_s)
+        uv = self.camera.image(pts_c)
+        mask = np.all(self.camera.visible(pts_s, pts_c, uv), axis=0)
+        counts, valid = [], []
+        for k, target in enumerate(targets):
+            used = mask[self._bounds[k] : self._bounds[k + 1]]  # a view: edits reach `mask`
+            self._restrict(target, used, pts[k], t_sb[k], hidden.get(target.name))
+            n = int(np.count_nonzero(used))
+            counts.append(n)
+            # the full set passed the collinearity check at construction
+            ok = n == target.size or (n >= 3 and line_spread(target.array[used]) >= COLLINEAR_TOL)
+            valid.append(ok)
+            if not ok:
+                used[:] = False
+        fits = iter(())
+        if any(valid):
+            measured = self.camera.triangulate(uv[:, mask] + noise[:, mask])
+            sizes = [n for n, ok in zip(counts, valid, strict=True) if ok]
+            fits = iter(fit_rigid_batch(self._model_points[mask], measured, sizes))
+        return {
+            t.name: Frame(next(fits) if ok else None, n, t_sb[k])
+            for k, (t, ok, n) in enumerate(zip(targets, valid, counts, strict=True))
+        }
+
+
+def _noise_index(sizes: list[int]) -> np.ndarray:
+    """(2, n, 2) indices into one frame's flat noise draw: the per-target (2, n_k, 2) blocks side
+    by side in target order. The same numbers reach the same reflectors as drawing block by
+    block, since numpy's Generator fills an array element by element from one stream."""
+    blocks, start = [], 0
+    for n in sizes:
+        blocks.append(np.arange(start, start + 4 * n).reshape(2, n, 2))
+        start += 4 * n
+    return np.concatenate(blocks, axis=1)

@@ -75,59 +75,59 @@ class DualCamera:
                 for r, ctr in zip(self.rotations, self.centres, strict=True)
             ]
         )
+        self._principal = np.array([w / 2.0, h / 2.0])
+        self._image_size = np.array([float(w), float(h)])
+        self._volume_half_xy = np.array([c.volume_width / 2, c.volume_height / 2])
 
     def to_camera(self, points_s: np.ndarray) -> np.ndarray:
-        """Points in F_s (n, 3) -> camera coordinates (2, n, 3)."""
-        d = points_s[None, :, :] - self.centres[:, None, :]
-        return np.einsum("jki,jnk->jni", self.rotations, d)
+        """Points in F_s (n, 3) -> camera coordinates (2, n, 3): p_c = R_sc^T (p_s - c_j)."""
+        return (points_s[None, :, :] - self.centres[:, None, :]) @ self.rotations
+
+    def image(self, points_c: np.ndarray) -> np.ndarray:
+        """Image coordinates (2, n, 2) of camera coordinates (2, n, 3) (eq. 3.1)."""
+        z = points_c[..., 2:3]
+        z = np.where(np.abs(z) < 1e-12, 1e-12, z)
+        return self.config.focal_px * points_c[..., :2] / z + self._principal
 
     def project(self, points_s: np.ndarray) -> np.ndarray:
         """Image coordinates (2, n, 2) of points in F_s (eq. 3.1); meaningless behind a camera."""
-        pc = self.to_camera(points_s)
-        f = self.config.focal_px
-        w, h = self.config.image_size
-        z = np.where(np.abs(pc[..., 2]) < 1e-12, 1e-12, pc[..., 2])
-        return np.stack([f * pc[..., 0] / z + w / 2.0, f * pc[..., 1] / z + h / 2.0], axis=-1)
+        return self.image(self.to_camera(points_s))
 
     def in_volume(self, points_s: np.ndarray) -> np.ndarray:
         """(n,) True where a point lies inside the measuring-volume box."""
-        c = self.config
-        lo, hi = c.volume_depth
-        x, y, z = points_s[:, 0], points_s[:, 1], points_s[:, 2]
+        lo, hi = self.config.volume_depth
+        z = points_s[:, 2]
         return (
-            (np.abs(x) <= c.volume_width / 2)
-            & (np.abs(y) <= c.volume_height / 2)
-            & (z >= lo)
-            & (z <= hi)
+            np.all(np.abs(points_s[:, :2]) <= self._volume_half_xy, axis=1) & (z >= lo) & (z <= hi)
         )
 
     def seen(self, points_s: np.ndarray) -> np.ndarray:
         """(2, n) True where camera j sees point n: in front, in its image, in the volume."""
         pc = self.to_camera(points_s)
-        uv = self.project(points_s)
-        w, h = self.config.image_size
-        in_front = pc[..., 2] > self.config.near
-        in_image = (uv[..., 0] >= 0) & (uv[..., 0] <= w) & (uv[..., 1] >= 0) & (uv[..., 1] <= h)
+        return self.visible(points_s, pc, self.image(pc))
+
+    def visible(self, points_s: np.ndarray, points_c: np.ndarray, uv: np.ndarray) -> np.ndarray:
+        """`seen` from precomputed camera coordinates and image coordinates (no recomputation)."""
+        in_front = points_c[..., 2] > self.config.near
+        in_image = np.all((uv >= 0.0) & (uv <= self._image_size), axis=2)
         return in_front & in_image & self.in_volume(points_s)[None, :]
 
     def triangulate(self, uv: np.ndarray) -> np.ndarray:
         """Points in F_s (n, 3) from image coordinates (2, n, 2) of both cameras.
 
-        Linear (DLT) triangulation: the homogeneous point X solves u M_j[2] - M_j[0] = 0 and
-        v M_j[2] - M_j[1] = 0 for j = 1, 2 (eq. 3.1 rearranged) in the least-squares sense
-        (smallest right singular vector, rows normalised). Optionally refined by Gauss-Newton
-        on the reprojection error, which is the maximum-likelihood point for Gaussian pixel noise.
+        Linear (DLT) triangulation: the homogeneous point X = (x, 1) solves u M_j[2] - M_j[0] = 0
+        and v M_j[2] - M_j[1] = 0 for j = 1, 2 (eq. 3.1 rearranged) in the total-least-squares
+        sense (rows normalised; X the smallest right singular vector of the 4x4 system), then
+        optionally refined by Gauss-Newton on the reprojection error, the maximum-likelihood
+        point for Gaussian pixel noise. All points are solved at once (batched 3x3 algebra).
         """
         m = self.projections
-        rows = []
-        for j in range(2):
-            rows.append(uv[j, :, 0:1] * m[j, 2] - m[j, 0])
-            rows.append(uv[j, :, 1:2] * m[j, 2] - m[j, 1])
-        a = np.stack(rows, axis=1)  # (n, 4, 4)
-        a /= np.linalg.norm(a, axis=2, keepdims=True)
-        _, _, vt = np.linalg.svd(a)
-        xh = vt[:, -1, :]
-        points = xh[:, :3] / xh[:, 3:4]
+        a = uv[..., None] * m[:, None, 2:3, :] - m[:, None, :2, :]  # (2, n, 2, 4)
+        a = a.transpose(1, 0, 2, 3).reshape(-1, 4, 4)
+        a /= np.sqrt(np.einsum("nij,nij->ni", a, a))[..., None]
+        # Gauss-Newton converges to the same point from the least-squares start (the two
+        # starts differ by ~1e-9 m, which two steps shrink below round-off).
+        points = _smallest_singular_point(a, sweeps=0 if self.config.refine else 2)
         if self.config.refine:
             for _ in range(2):
                 points = self._gauss_newton(points, uv)
@@ -135,18 +135,40 @@ class DualCamera:
 
     def _gauss_newton(self, points: np.ndarray, uv: np.ndarray) -> np.ndarray:
         """One Gauss-Newton step on the stacked reprojection residual of both cameras."""
-        f = self.config.focal_px
         pc = self.to_camera(points)  # (2, n, 3)
-        z = pc[..., 2]
-        res = (self.project(points) - uv).transpose(1, 0, 2).reshape(-1, 4)  # (n, 4)
-        # d(u, v)/d p_c, then chain with d p_c / d p_s = R_sc^T.
-        jac_c = np.zeros(pc.shape[:2] + (2, 3))
-        jac_c[..., 0, 0] = f / z
-        jac_c[..., 0, 2] = -f * pc[..., 0] / z**2
-        jac_c[..., 1, 1] = f / z
-        jac_c[..., 1, 2] = -f * pc[..., 1] / z**2
-        jac = np.einsum("jnak,jik->jnai", jac_c, self.rotations)  # (2, n, 2, 3)
+        res = (self.image(pc) - uv).transpose(1, 0, 2).reshape(-1, 4, 1)  # (n, 4, 1)
+        # d(u, v)/d p_s = d(u, v)/d p_c R_sc^T, with d u/d p_c = f/z [1, 0, -x/z] (v: y).
+        fz = self.config.focal_px / pc[..., 2:3]  # (2, n, 1)
+        rot = self.rotations[:, None, :, :]  # (2, 1, 3 (s), 3 (c))
+        jac = fz[..., None] * (
+            rot[..., 0:2].swapaxes(-1, -2)
+            - (pc[..., :2] / pc[..., 2:3])[..., None] * rot[..., 2][:, :, None, :]
+        )  # (2, n, 2, 3)
         jac = jac.transpose(1, 0, 2, 3).reshape(-1, 4, 3)
-        jtj = np.einsum("nai,naj->nij", jac, jac)
-        jtr = np.einsum("nai,na->ni", jac, res)
-        return points - np.linalg.solve(jtj, jtr[..., None])[..., 0]
+        jac_t = jac.swapaxes(1, 2)
+        return points - np.linalg.solve(jac_t @ jac, jac_t @ res)[..., 0]
+
+
+def _smallest_singular_point(a: np.ndarray, sweeps: int = 2) -> np.ndarray:
+    """x of the unit vector X ~ (x, 1) minimising |a X| for a stack of 4x4 systems a (n, 4, 4).
+
+    Stationarity of |a X|^2 / |X|^2 gives (G - lam I) x = -b with G = A^T A, b = A^T a_4,
+    A = a[:, :, :3] and lam = |a X|^2 / |X|^2 the smallest eigenvalue of a^T a. Starting from
+    the least-squares x (lam = 0, sweeps = 0), each sweep of the fixed point x = x_ls + lam G^-1 x
+    contracts the error by lam |G^-1| (~1e-6 at the default pixel noise); two sweeps reach the
+    SVD solution to round-off without an SVD per point. Exact for noise-free image points.
+    """
+    big_a, a4 = a[..., :3], a[..., 3:4]
+    big_a_t = big_a.swapaxes(1, 2)
+    gram = big_a_t @ big_a
+    if sweeps == 0:
+        return -np.linalg.solve(gram, big_a_t @ a4)[..., 0]
+    g_inv = np.linalg.inv(gram)
+    x_ls = -(g_inv @ (big_a_t @ a4))  # (n, 3, 1)
+    x = x_ls
+    for _ in range(sweeps):
+        r = big_a @ x + a4  # (n, 4, 1)
+        x_t = x.swapaxes(1, 2)
+        lam = (r.swapaxes(1, 2) @ r) / (1.0 + x_t @ x)
+        x = x_ls + lam * (g_inv @ x)
+    return x[..., 0]

@@ -13,6 +13,7 @@ They are spread widely because the rotation error times the lever arm dominates 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,19 +80,35 @@ class ReflectorTarget:
 
 
 def fit_rigid(model: np.ndarray, measured: np.ndarray) -> np.ndarray:
-    """4x4 transform T minimising sum |T model_i - measured_i|^2 (eqs. 3.2-3.4; Kabsch/Horn).
+    """4x4 transform T minimising sum |T model_i - measured_i|^2 (eqs. 3.2-3.4; Kabsch/Horn)."""
+    return fit_rigid_batch(model, measured, [len(model)])[0]
 
-    The sign correction d = det(V U^T) keeps R a proper rotation when noise or a planar set
-    would otherwise make the SVD solution a reflection.
+
+def fit_rigid_batch(model: np.ndarray, measured: np.ndarray, counts: Sequence[int]) -> np.ndarray:
+    """(k, 4, 4): fit_rigid of k point sets stacked in model/measured (n, 3), set i holding
+    counts[i] consecutive rows; one batched SVD for all sets.
+
+    T_i maps the model points onto the measured ones in the least-squares sense (eq. 3.4 for
+    all points of the set). The sign correction d = det(V U^T) keeps R a proper rotation when
+    noise or a planar set would otherwise make the SVD solution a reflection.
     """
-    mc, sc = model.mean(axis=0), measured.mean(axis=0)
-    h = (model - mc).T @ (measured - sc)
-    u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
-    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    t = np.eye(4)
-    t[:3, :3] = r
-    t[:3, 3] = sc - r @ mc
+    counts = np.asarray(counts)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    mc = np.add.reduceat(model, starts, axis=0) / counts[:, None]  # (k, 3) centroids
+    sc = np.add.reduceat(measured, starts, axis=0) / counts[:, None]
+    dm = model - np.repeat(mc, counts, axis=0)
+    ds = measured - np.repeat(sc, counts, axis=0)
+    cross = np.add.reduceat(dm[:, :, None] * ds[:, None, :], starts, axis=0)  # (k, 3, 3)
+    u, _, vt = np.linalg.svd(cross)
+    v, u_t = vt.swapaxes(1, 2), u.swapaxes(1, 2)
+    d = np.sign(np.linalg.det(v @ u_t))
+    d[d == 0] = 1.0
+    v[:, :, 2] *= d[:, None]  # V diag(1, 1, d)
+    r = v @ u_t
+    t = np.zeros((len(counts), 4, 4))
+    t[:, :3, :3] = r
+    t[:, :3, 3] = sc - (r @ mc[..., None])[..., 0]
+    t[:, 3, 3] = 1.0
     return t
 
 

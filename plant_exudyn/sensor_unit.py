@@ -28,7 +28,7 @@ import numpy as np
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.ctrack import CTrackSensor, Frame, SensorPlacement, WorkingVolume
 from plant_exudyn.photogrammetry import CameraConfig
-from plant_exudyn.poses import pose_to_transform, transform_to_pose
+from plant_exudyn.poses import transform_to_pose
 from plant_exudyn.reflectors import ReflectorTarget, default_target
 
 REPORT_FRAMES = ("sensor", "world")
@@ -163,9 +163,7 @@ class PhotogrammetryUnit(Unit):
         frames = self.sensor.measure(true, self.rng, self.pixel_noise, hidden)
         out = self._outputs
         for t, fr in frames.items():
-            out[f"{t}_truth"] = self._report(
-                self.sensor.sensor_from_world @ pose_to_transform(true[t])
-            )
+            out[f"{t}_truth"] = self._report(fr.true_transform)
             out[f"{t}_valid"] = np.array([float(fr.valid)])
             out[f"{t}_used"] = np.array([float(fr.n_used)])
             if fr.valid:

@@ -1,4 +1,5 @@
-"""Photogrammetry sensor model (C-Track 780): exactness, noise scaling, visibility, errors."""
+"""Photogrammetry sensor model (C-Track 780): exactness, noise scaling, visibility, errors, and
+the batched frame against the per-target, per-step reference it replaced."""
 
 from __future__ import annotations
 
@@ -8,7 +9,14 @@ import pytest
 from plant_exudyn.ctrack import CTrackSensor, SensorPlacement
 from plant_exudyn.photogrammetry import CameraConfig
 from plant_exudyn.poses import pose_to_transform, transform_to_pose, wrap_angle
-from plant_exudyn.reflectors import ReflectorTarget, default_target
+from plant_exudyn.reflectors import (
+    COLLINEAR_TOL,
+    ReflectorTarget,
+    default_target,
+    fit_rigid,
+    fit_rigid_batch,
+    line_spread,
+)
 from plant_exudyn.sensor_unit import PhotogrammetryUnit
 
 DT_NS = 34_483_000
@@ -221,3 +229,161 @@ def test_same_seed_same_numbers_and_state_restore():
     unit.restore_state(state)
     unit.do_step(9 * DT_NS, DT_NS)
     np.testing.assert_array_equal(unit.get_outputs()["serial_ee_pose"], first)
+
+
+# --- Reference: the frame computed target by target, as before batching -----------------------
+# DLT by one SVD per point, Gauss-Newton re-projecting per step, one Kabsch SVD per target; the
+# noise is drawn block by block. The batched CTrackSensor.measure must give the same numbers.
+
+
+def reference_project(camera, points_s):
+    d = points_s[None, :, :] - camera.centres[:, None, :]
+    pc = np.einsum("jki,jnk->jni", camera.rotations, d)
+    f, (w, h) = camera.config.focal_px, camera.config.image_size
+    z = np.where(np.abs(pc[..., 2]) < 1e-12, 1e-12, pc[..., 2])
+    return pc, np.stack([f * pc[..., 0] / z + w / 2.0, f * pc[..., 1] / z + h / 2.0], axis=-1)
+
+
+def reference_triangulate(camera, uv):
+    m = camera.projections
+    rows = []
+    for j in range(2):
+        rows.append(uv[j, :, 0:1] * m[j, 2] - m[j, 0])
+        rows.append(uv[j, :, 1:2] * m[j, 2] - m[j, 1])
+    a = np.stack(rows, axis=1)
+    a /= np.linalg.norm(a, axis=2, keepdims=True)
+    xh = np.linalg.svd(a)[2][:, -1, :]
+    points = xh[:, :3] / xh[:, 3:4]
+    f = camera.config.focal_px
+    for _ in range(2 if camera.config.refine else 0):
+        pc, proj = reference_project(camera, points)
+        z = pc[..., 2]
+        res = (proj - uv).transpose(1, 0, 2).reshape(-1, 4)
+        jac_c = np.zeros(pc.shape[:2] + (2, 3))
+        jac_c[..., 0, 0] = jac_c[..., 1, 1] = f / z
+        jac_c[..., 0, 2] = -f * pc[..., 0] / z**2
+        jac_c[..., 1, 2] = -f * pc[..., 1] / z**2
+        jac = np.einsum("jnak,jik->jnai", jac_c, camera.rotations)
+        jac = jac.transpose(1, 0, 2, 3).reshape(-1, 4, 3)
+        jtj = np.einsum("nai,naj->nij", jac, jac)
+        jtr = np.einsum("nai,na->ni", jac, res)
+        points = points - np.linalg.solve(jtj, jtr[..., None])[..., 0]
+    return points
+
+
+def reference_fit(model, measured):
+    mc, sc = model.mean(axis=0), measured.mean(axis=0)
+    u, _, vt = np.linalg.svd((model - mc).T @ (measured - sc))
+    d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
+    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    t = np.eye(4)
+    t[:3, :3], t[:3, 3] = r, sc - r @ mc
+    return t
+
+
+def reference_usable(sensor, target, t_sb, hidden):
+    camera, cfg = sensor.camera, sensor.camera.config
+    pts = target.array @ t_sb[:3, :3].T + t_sb[:3, 3]
+    pc, uv = reference_project(camera, pts)
+    (w, h), (lo, hi) = cfg.image_size, cfg.volume_depth
+    in_image = (uv[..., 0] >= 0) & (uv[..., 0] <= w) & (uv[..., 1] >= 0) & (uv[..., 1] <= h)
+    x, y, z = pts.T
+    in_volume = (
+        (np.abs(x) <= cfg.volume_width / 2) & (np.abs(y) <= cfg.volume_height / 2) & (z >= lo)
+    ) & (z <= hi)
+    mask = np.all((pc[..., 2] > cfg.near) & in_image & in_volume, axis=0)
+    if target.normals is not None:
+        to_cam = camera.centres[:, None, :] - pts[None, :, :]
+        cos = np.einsum("nk,jnk->jn", target.normal_array @ t_sb[:3, :3].T, to_cam)
+        mask &= np.all(cos / np.linalg.norm(to_cam, axis=2) >= np.cos(target.max_incidence), 0)
+    if hidden is not None:
+        mask &= ~(np.asarray(hidden, dtype=float) > 0.5)
+    return mask
+
+
+def reference_measure(sensor, true_poses, rng, pixel_noise=None, hidden=None):
+    """{name: (4x4 transform or None, n_used)} for one frame, target by target."""
+    camera, hidden = sensor.camera, hidden or {}
+    sigma = camera.config.pixel_noise if pixel_noise is None else pixel_noise
+    frames = {}
+    for name, target in sensor.targets.items():
+        noise = rng.standard_normal((2, target.size, 2)) * sigma
+        t_sb = sensor.sensor_from_world @ pose_to_transform(np.asarray(true_poses[name], float))
+        used = reference_usable(sensor, target, t_sb, hidden.get(name))
+        model = target.array[used]
+        if len(model) < 3 or line_spread(model) < COLLINEAR_TOL:
+            frames[name] = (None, int(used.sum()))
+            continue
+        uv = reference_project(camera, model @ t_sb[:3, :3].T + t_sb[:3, 3])[1]
+        measured = reference_triangulate(camera, uv + noise[:, used, :])
+        frames[name] = (reference_fit(model, measured), len(model))
+    return frames
+
+
+def random_cell_pose(rng):
+    """A pose anywhere around the cell: some targets fully seen, some partly, some not at all."""
+    return np.concatenate(
+        [rng.uniform([0.0, -1.0, 0.0], [2.0, 1.0, 1.6]), rng.uniform(-0.6, 0.6, 3)]
+    )
+
+
+@pytest.mark.parametrize("refine", [True, False])
+def test_batched_frame_equals_per_target_reference(refine):
+    """Same visibility, same counts, same noise stream and the same poses to 1e-12 (m and rotation
+    entries) as the per-target implementation, at the default and 4x the default pixel noise.
+
+    Arithmetic order differs (batched products, the DLT by normal equations instead of an SVD),
+    so equality is to round-off, not bitwise."""
+    pts = default_target("serial_ee").points
+    facing = ReflectorTarget("serial_ee", pts, tuple((0.0, 0.0, 1.0) for _ in pts))
+    targets = [facing, default_target("platform"), default_target("base")]
+    sensor = CTrackSensor(targets, CameraConfig(refine=refine))
+    poses_rng, rng_new, rng_ref = (np.random.default_rng(s) for s in (11, 12, 12))
+    kinds, worst = set(), 0.0
+    for k in range(120):
+        poses = {t.name: random_cell_pose(poses_rng) for t in targets}
+        hidden = {"platform": (poses_rng.uniform(size=12) < 0.4).astype(float)} if k % 4 else None
+        sigma = (0.05, 0.2)[k % 2]
+        new = sensor.measure(poses, rng_new, sigma, hidden)
+        ref = reference_measure(sensor, poses, rng_ref, sigma, hidden)
+        assert rng_new.bit_generator.state == rng_ref.bit_generator.state
+        for t in targets:
+            (t_ref, n_ref), frame = ref[t.name], new[t.name]
+            assert frame.n_used == n_ref and frame.valid == (t_ref is not None), (k, t.name)
+            kinds.add("invalid" if t_ref is None else "full" if n_ref == t.size else "partial")
+            if t_ref is not None:
+                worst = max(worst, np.abs(frame.transform - t_ref).max())
+    assert kinds == {"invalid", "full", "partial"}
+    assert worst < 1e-12, worst
+
+
+@pytest.mark.parametrize("refine", [True, False])
+def test_triangulation_equals_svd_dlt(refine):
+    """Normal-equation DLT (+ Gauss-Newton) = the per-point SVD solution; exact without noise."""
+    camera = CTrackSensor([default_target("base")], CameraConfig(refine=refine)).camera
+    rng = np.random.default_rng(3)
+    points = rng.uniform([-0.9, -0.7, 1.7], [0.9, 0.7, 4.1], (200, 3))
+    uv = camera.project(points)
+    np.testing.assert_allclose(camera.triangulate(uv), points, atol=1e-9)
+    for sigma in (0.05, 0.2):
+        noisy = uv + rng.standard_normal(uv.shape) * sigma
+        est = camera.triangulate(noisy)
+        np.testing.assert_allclose(est, reference_triangulate(camera, noisy), rtol=0, atol=1e-12)
+        assert np.abs(est - points).max() > 1e-6  # the noise did move the points
+
+
+def test_fit_rigid_batch_recovers_known_transforms_and_equals_per_set_fits():
+    rng = np.random.default_rng(4)
+    models = [default_target(n).array for n in ("serial_ee", "platform", "base")]
+    truths = [pose_to_transform(random_pose(rng, np.array([0.0, 0.0, 3.0]))) for _ in models]
+    exact = [m @ t[:3, :3].T + t[:3, 3] for m, t in zip(models, truths, strict=True)]
+    noisy = [p + rng.normal(0.0, 1e-3, p.shape) for p in exact]
+    counts = [len(m) for m in models]
+    stacked = np.concatenate(models)
+    fits = fit_rigid_batch(stacked, np.concatenate(exact), counts)
+    np.testing.assert_allclose(fits, np.array(truths), atol=1e-12)
+    fits = fit_rigid_batch(stacked, np.concatenate(noisy), counts)
+    for fit, m, p in zip(fits, models, noisy, strict=True):
+        np.testing.assert_allclose(fit, reference_fit(m, p), atol=1e-12)
+        np.testing.assert_allclose(fit_rigid(m, p), fit, atol=1e-15)
+        assert np.linalg.det(fit[:3, :3]) == pytest.approx(1.0)  # base: planar, no reflection
