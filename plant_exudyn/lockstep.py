@@ -28,6 +28,11 @@ Facts this class encodes (Exudyn 1.13):
   after a restore is bit exact for explicit RK44 and NewmarkIndex3; for generalized-alpha with
   spectral radius < 1 the solver's extra algorithmic state is not saved.
 - File output and solver console output are switched off.
+- `SolveSteps` sets `conv.jacobianUpdateRequested` at the start of every call, so each macro step
+  pays a fresh Newton matrix and its factorisation, although modified Newton keeps one within a
+  call. It calls `FinishStep` right after that request and before the first step; with
+  `LockstepConfig.reuse_jacobian` a user FinishStep withdraws the request, so the factorised
+  matrix carries over from the last macro step (see `LockstepConfig`).
 
 The class raises `LockstepError` when the solver reports failure or when it is used out of
 order; plants wrap it with their own context.
@@ -64,17 +69,40 @@ class LockstepError(RuntimeError):
 
 @dataclass(frozen=True)
 class LockstepConfig:
-    """Structural solver options (fixed for the life of the stepper)."""
+    """Structural solver options (fixed for the life of the stepper).
+
+    With `reuse_jacobian` (implicit solvers), Newton's factorised matrix is kept from one macro
+    step to the next (modified Newton across steps) instead of being rebuilt at every
+    `advance`. Convergence is judged by the same residual test as before, so each step still
+    meets the Newton tolerance; only the iterations to get there change. A step that needed
+    more than `jacobian_refresh_iterations` Newton iterations gets a fresh matrix at the next
+    advance (when every step struggles, as with the stage spinning at tens of rad/s, this is
+    the fresh-matrix behaviour); within a step Exudyn's modified Newton refreshes it as before
+    (residual ratio > 0.5 from the third iteration, or more than
+    `newton.maxModifiedNewtonIterations`). A fresh matrix is also computed at the first advance
+    after `initialize`, `save_state` and `restore_state`, so the continuation after a restore
+    repeats the continuation after the save bit for bit.
+    Exudyn's own FinishStep (solution and sensor files, renderer updates, console output) is
+    replaced, so the system must record nothing through Exudyn (checked by LockstepSolver).
+    """
 
     solver: str = "RK44"  # a key of EXPLICIT_SOLVERS or IMPLICIT_SOLVERS
     spectral_radius: float = 1.0  # generalized-alpha only; 1.0 = no numerical damping
     newton_relative_tolerance: float = 1e-10  # implicit solvers only
     verbose: int = 0
+    reuse_jacobian: bool = False  # implicit solvers only: keep the Newton matrix across calls
+    jacobian_refresh_iterations: int = 3  # reuse_jacobian: more iterations -> fresh next step
 
     def __post_init__(self) -> None:
         if self.solver not in EXPLICIT_SOLVERS and self.solver not in IMPLICIT_SOLVERS:
             known = ", ".join([*EXPLICIT_SOLVERS, *IMPLICIT_SOLVERS])
             raise ValueError(f"unknown Exudyn solver {self.solver!r}; known: {known}")
+        if self.reuse_jacobian and self.explicit:
+            raise ValueError(f"reuse_jacobian needs an implicit solver, not {self.solver!r}")
+        if self.jacobian_refresh_iterations < 1:
+            raise ValueError(
+                f"jacobian_refresh_iterations must be >= 1, not {self.jacobian_refresh_iterations}"
+            )
 
     @property
     def explicit(self) -> bool:
@@ -100,6 +128,10 @@ class LockstepSolver:
             self.solver = exu.MainSolverImplicitSecondOrder()
         self._initialized = False
         self._time_s = 0.0
+        self._jacobian = _JacobianPolicy(self.config.jacobian_refresh_iterations)
+        if self.config.reuse_jacobian:
+            _check_nothing_recorded(mbs)
+            self.solver.SetUserFunctionFinishStep(mbs, self._jacobian.finish_step)
 
     @property
     def time_s(self) -> float:
@@ -116,6 +148,7 @@ class LockstepSolver:
             raise LockstepError("Exudyn InitializeSolver failed (inconsistent system?)")
         self._initialized = True
         self._time_s = t0_s
+        self._jacobian.fresh = True  # not the initial-acceleration matrix InitializeSolver left
 
     def advance(self, t_end_s: float, substeps: int = 1, step_s: float | None = None) -> None:
         """Integrate from the current time to t_end_s with `substeps` constant steps.
@@ -124,9 +157,9 @@ class LockstepSolver:
         master's step is known exactly (to_s(dt_ns) / substeps): then every step has exactly
         that size, as in one long solve with the same step, so lockstep stepping and a long
         solve agree bit for bit (explicit solvers; implicit ones restart Newton with a fresh
-        Jacobian at every call and agree to the Newton tolerance). Exudyn's internal clock
-        accumulates t += h; the stepper re-synchronises it to the master's t_end_s at every
-        call.
+        Jacobian at every call, or keep it with `reuse_jacobian`, and agree to the Newton
+        tolerance). Exudyn's internal clock accumulates t += h; the stepper re-synchronises it
+        to the master's t_end_s at every call.
         """
         if not self._initialized:
             raise LockstepError("advance() called before initialize()")
@@ -150,8 +183,10 @@ class LockstepSolver:
         try:
             ok = self.solver.SolveSteps(self.mbs, self.settings)
         except Exception as exc:  # Exudyn raises for some failures, returns False for others
+            self._jacobian.fresh = True
             raise LockstepError(f"Exudyn solver {self.config.solver} raised: {exc}") from exc
         if not ok:
+            self._jacobian.fresh = True
             raise LockstepError(
                 f"Exudyn solver {self.config.solver} failed between t = {self._time_s:.9g} s "
                 f"and {t_end_s:.9g} s (no convergence or invalid state)"
@@ -163,6 +198,7 @@ class LockstepSolver:
         sd = self.mbs.systemData
         state = [np.array(v, dtype=float, copy=True) for v in sd.GetSystemState()]
         acc = np.array(sd.GetODE2Coordinates_tt(), dtype=float, copy=True)
+        self._jacobian.fresh = True  # the Newton matrix is not saved: both continuations rebuild it
         return state, acc, sd.GetTime(), self._time_s
 
     def restore_state(self, snapshot: tuple[Any, ...]) -> None:
@@ -174,6 +210,7 @@ class LockstepSolver:
         sd.SetTime(exudyn_time)
         self.solver.it.currentTime = exudyn_time
         self._time_s = time_s
+        self._jacobian.fresh = True
 
     def finalize(self) -> None:
         """Release solver resources (safe to call more than once; never raises)."""
@@ -183,6 +220,40 @@ class LockstepSolver:
             except Exception:  # noqa: BLE001 - end-of-life cleanup must not raise
                 pass
             self._initialized = False
+        if self.config.reuse_jacobian:
+            self.solver.SetUserFunctionFinishStep(self.mbs, None)
+
+
+class _JacobianPolicy:
+    """The user FinishStep of `reuse_jacobian`. Exudyn calls it at the start of SolveSteps
+    (step index 0), just after SolveSteps requested a new Newton matrix: the request is withdrawn
+    unless a fresh matrix is due. It is called again after every accepted step: a fresh matrix
+    is due next time if that step needed more than `max_iterations` Newton iterations.
+    It holds no reference to the solver, so solver and callback form no cycle."""
+
+    def __init__(self, max_iterations: int) -> None:
+        self.max_iterations = max_iterations
+        self.fresh = True
+
+    def finish_step(self, solver: Any, mbs: exu.MainSystem, settings: Any) -> bool:
+        it = solver.it
+        if it.currentStepIndex == 0:
+            if not self.fresh:
+                solver.conv.jacobianUpdateRequested = False
+        else:
+            self.fresh = it.newtonSteps > self.max_iterations
+        return True
+
+
+def _check_nothing_recorded(mbs: exu.MainSystem) -> None:
+    """LockstepError if a sensor would record through Exudyn's FinishStep (replaced by reuse)."""
+    for k in range(mbs.systemData.NumberOfSensors()):
+        sensor = mbs.GetSensor(k)
+        if sensor.get("writeToFile") or sensor.get("storeInternal"):
+            raise LockstepError(
+                f"reuse_jacobian replaces Exudyn's FinishStep, which records sensor {k} "
+                f"({sensor.get('name')!r}): set writeToFile and storeInternal False"
+            )
 
 
 def _make_settings(config: LockstepConfig) -> exu.SimulationSettings:

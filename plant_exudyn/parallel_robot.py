@@ -20,7 +20,7 @@ import numpy as np
 
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
-from plant_exudyn.lockstep import LockstepConfig, LockstepSolver
+from plant_exudyn.lockstep import EXPLICIT_SOLVERS, LockstepConfig, LockstepSolver
 from plant_exudyn.mandrel import YMandrel, check_fit
 from plant_exudyn.rss_geometry import RSSGeometry
 from plant_exudyn.rss_kinematics import check_crank_range
@@ -62,6 +62,10 @@ DEFAULT_LAYOUT = "rigid"
 DEFAULT_NEWTON_TOLERANCE = 1e-8
 """Relative Newton tolerance: 2.0 instead of 2.75 iterations per step against 1e-10, with the
 same pose error against a fine reference and rods within 1e-12 m (bench_parallel_plant.py)."""
+DEFAULT_REUSE_JACOBIAN = True
+"""Keep Newton's matrix across 1 ms steps (LockstepConfig.reuse_jacobian) with the implicit
+solvers: ~3 Newton iterations per step instead of ~2.5, but ~0.2 matrices instead of 1
+(bench_parallel_plant.py)."""
 
 
 def build_model(
@@ -146,7 +150,8 @@ class ParallelRobotUnit(Unit):
     In position mode the PID integrator starts preloaded with the static holding torque at pose0
     (a robot resting on its servos), so the plant starts at rest, not sagging.
     Options: `layout` (LAYOUTS; "rigid" by default, the cheapest), `solver` ("Newmark" =
-    lockstep's NewmarkIndex3, or any LockstepConfig solver), `substeps`, `newton_tolerance`.
+    lockstep's NewmarkIndex3, or any LockstepConfig solver), `substeps`, `newton_tolerance`,
+    `reuse_jacobian` (implicit solvers: keep Newton's matrix across steps; on by default).
     The state is read from Exudyn once per step (`_compute_outputs`); get_outputs returns it.
     """
 
@@ -162,6 +167,7 @@ class ParallelRobotUnit(Unit):
         mandrel: YMandrel | Mapping[str, Any] | None = None,
         layout: str = DEFAULT_LAYOUT,
         newton_tolerance: float = DEFAULT_NEWTON_TOLERANCE,
+        reuse_jacobian: bool = DEFAULT_REUSE_JACOBIAN,
     ):
         super().__init__(name)
         if layout not in LAYOUTS:
@@ -175,9 +181,11 @@ class ParallelRobotUnit(Unit):
         self._command_name = "theta_d" if input_mode == "position" else "tau"
         self.substeps = int(substeps)
         self.solver = solver
+        solver_name = "NewmarkIndex3" if solver == "Newmark" else solver
         self.lockstep = LockstepConfig(
-            solver="NewmarkIndex3" if solver == "Newmark" else solver,
+            solver=solver_name,
             newton_relative_tolerance=newton_tolerance,
+            reuse_jacobian=reuse_jacobian and solver_name not in EXPLICIT_SOLVERS,
         )
         # scenarios give geometry and mandrel as mappings of their dataclass fields (SI, rad)
         if isinstance(geometry, Mapping):
