@@ -2,20 +2,32 @@
 
 python bench/bench_sensor_akf.py
 
+The frame is timed batched (CTrackSensor.measure) and target by target (the reference of
+tests/test_photogrammetry.py, the implementation before batching), and as the 29 Hz unit.
+
 The AKF is timed twice: its CasADi function evaluated in Python, and its exported FMU as a unit
 stepped by the master at 29 Hz (set inputs + doStep + get outputs, what a scenario pays).
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from controllers.akf import make_akf
-from plant_exudyn.ctrack import CTrackSensor
-from plant_exudyn.photogrammetry import CameraConfig
-from plant_exudyn.reflectors import default_target
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from test_photogrammetry import reference_measure  # noqa: E402
+
+from controllers.akf import make_akf  # noqa: E402
+from plant_exudyn.ctrack import CTrackSensor  # noqa: E402
+from plant_exudyn.photogrammetry import CameraConfig  # noqa: E402
+from plant_exudyn.reflectors import default_target  # noqa: E402
+from plant_exudyn.sensor_unit import PhotogrammetryUnit  # noqa: E402
+
+PERIOD_NS = 34_483_000  # 29 Hz
 
 POSES = {
     "serial_ee": np.array([1.2, 0.1, 1.0, 0.3, -0.2, 0.1]),
@@ -43,11 +55,31 @@ def bench_sensor() -> None:
             poses = {n: POSES[n] for n in names}
             points = sum(sensor.targets[n].size for n in names)
             dt = per_call(lambda s=sensor, p=poses: s.measure(p, rng), 300)
+            ref = per_call(lambda s=sensor, p=poses: reference_measure(s, p, rng), 300)
             label = "DLT + Gauss-Newton" if refine else "DLT only"
             print(
                 f"sensor frame, {'+'.join(names):26s} {points:2d} reflectors, {label:18s}: "
-                f"{dt * 1e3:.3f} ms"
+                f"{dt * 1e3:.3f} ms (per target: {ref * 1e3:.3f} ms, {ref / dt:.1f}x)"
             )
+
+
+def bench_sensor_unit() -> None:
+    """The unit as a scenario steps it (set inputs, do_step, get outputs), per 1 ms simulated."""
+    for names in (["serial_ee"], ["platform", "base"]):
+        unit = PhotogrammetryUnit("camera", targets=names)
+        unit.setup({}, 0)
+        inputs = {f"{n}_true": POSES[n] for n in names}
+
+        def step(u=unit, i=inputs):
+            u.set_inputs(i)
+            u.do_step(0, PERIOD_NS)
+            u.get_outputs()
+
+        dt = per_call(step, 300)
+        print(
+            f"PhotogrammetryUnit {'+'.join(names):17s}: {dt * 1e3:.3f} ms per 29 Hz frame, "
+            f"{dt / (PERIOD_NS * 1e-6) * 1e6:.1f} us per 1 ms simulated"
+        )
 
 
 def bench_akf() -> None:
@@ -93,5 +125,6 @@ def bench_akf_fmu() -> None:
 
 if __name__ == "__main__":
     bench_sensor()
+    bench_sensor_unit()
     bench_akf()
     bench_akf_fmu()

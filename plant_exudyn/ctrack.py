@@ -107,6 +107,7 @@ class CTrackSensor:
         self._bounds = np.cumsum([0, *sizes])
         self._noise_index = _noise_index(sizes)
         self._model_points = np.concatenate([t.array for t in targets])
+        self._models = np.split(self._model_points, self._bounds[1:-1])  # views, per target
         self.camera = DualCamera(camera)
         self.placement = placement or SensorPlacement()
         self.world_from_sensor = self.placement.transform()
@@ -169,12 +170,12 @@ class CTrackSensor:
         noise = (rng.standard_normal(self._noise_index.size) * sigma)[self._noise_index]
         targets = list(self.targets.values())
         t_sb, pts = [], []
-        for target in targets:
+        for target, model in zip(targets, self._models, strict=True):
             t = self.sensor_from_world @ pose_to_transform(
                 np.asarray(true_poses[target.name], float)
             )
             t_sb.append(t)
-            pts.append(target.array @ t[:3, :3].T + t[:3, 3])
+            pts.append(model @ t[:3, :3].T + t[:3, 3])
         pts_s = np.concatenate(pts) if len(pts) > 1 else pts[0]
         pts_c = self.camera.to_camera(pts_s)
         uv = self.camera.image(pts_c)
@@ -186,7 +187,9 @@ class CTrackSensor:
             n = int(np.count_nonzero(used))
             counts.append(n)
             # the full set passed the collinearity check at construction
-            ok = n == target.size or (n >= 3 and line_spread(target.array[used]) >= COLLINEAR_TOL)
+            ok = n == target.size or (
+                n >= 3 and line_spread(self._models[k][used]) >= COLLINEAR_TOL
+            )
             valid.append(ok)
             if not ok:
                 used[:] = False

@@ -78,6 +78,9 @@ class DualCamera:
         self._principal = np.array([w / 2.0, h / 2.0])
         self._image_size = np.array([float(w), float(h)])
         self._volume_half_xy = np.array([c.volume_width / 2, c.volume_height / 2])
+        # Gauss-Newton constants: rows R_sc[:, a]^T (a = x, y) and R_sc[:, z]^T of each camera.
+        self._rot_xy = self.rotations[:, :, :2].swapaxes(1, 2).copy()  # (2, 2, 3)
+        self._rot_z = self.rotations[:, None, :, 2].copy()  # (2, 1, 3)
 
     def to_camera(self, points_s: np.ndarray) -> np.ndarray:
         """Points in F_s (n, 3) -> camera coordinates (2, n, 3): p_c = R_sc^T (p_s - c_j)."""
@@ -129,22 +132,23 @@ class DualCamera:
         # starts differ by ~1e-9 m, which two steps shrink below round-off).
         points = _smallest_singular_point(a, sweeps=0 if self.config.refine else 2)
         if self.config.refine:
+            uv_n = uv.transpose(1, 0, 2).reshape(-1, 4, 1)  # (n, [u_1, v_1, u_2, v_2], 1)
             for _ in range(2):
-                points = self._gauss_newton(points, uv)
+                points = self._gauss_newton(points, uv_n)
         return points
 
-    def _gauss_newton(self, points: np.ndarray, uv: np.ndarray) -> np.ndarray:
-        """One Gauss-Newton step on the stacked reprojection residual of both cameras."""
-        pc = self.to_camera(points)  # (2, n, 3)
-        res = (self.image(pc) - uv).transpose(1, 0, 2).reshape(-1, 4, 1)  # (n, 4, 1)
-        # d(u, v)/d p_s = d(u, v)/d p_c R_sc^T, with d u/d p_c = f/z [1, 0, -x/z] (v: y).
-        fz = self.config.focal_px / pc[..., 2:3]  # (2, n, 1)
-        rot = self.rotations[:, None, :, :]  # (2, 1, 3 (s), 3 (c))
-        jac = fz[..., None] * (
-            rot[..., 0:2].swapaxes(-1, -2)
-            - (pc[..., :2] / pc[..., 2:3])[..., None] * rot[..., 2][:, :, None, :]
-        )  # (2, n, 2, 3)
-        jac = jac.transpose(1, 0, 2, 3).reshape(-1, 4, 3)
+    def _gauss_newton(self, points: np.ndarray, uv_n: np.ndarray) -> np.ndarray:
+        """One Gauss-Newton step on the stacked reprojection residual (n, 4) of both cameras.
+
+        Laid out point-major, (n, camera, axis), so the residual and Jacobian stack without
+        copies. d(u, v)/d p_s = f/z (R_sc[:, a]^T - (p_c[a] / z) R_sc[:, z]^T), a = x, y.
+        """
+        d = points[:, None, :] - self.centres  # (n, 2, 3)
+        pc = (d[:, :, None, :] @ self.rotations)[:, :, 0, :]  # (n, 2, 3) camera coordinates
+        fz = self.config.focal_px / pc[..., 2:3]  # (n, 2, 1)
+        q = pc[..., :2] / pc[..., 2:3]  # (n, 2, 2) normalised image coordinates
+        res = (self.config.focal_px * q + self._principal).reshape(-1, 4, 1) - uv_n
+        jac = (fz[..., None] * (self._rot_xy - q[..., None] * self._rot_z)).reshape(-1, 4, 3)
         jac_t = jac.swapaxes(1, 2)
         return points - np.linalg.solve(jac_t @ jac, jac_t @ res)[..., 0]
 
