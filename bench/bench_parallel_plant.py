@@ -10,10 +10,12 @@ write, Exudyn solver (LockstepSolver.advance) and output read. The variants adva
 in turn in one process, so a machine shared with other work loads them alike, and the median
 cost per step counts (robust to bursts of load). Reported per variant: microseconds per step,
 the solver's share, the ratio to the old default (seven kinematic trees "split", EXUdense LU,
-Newton tolerance 1e-10; its Python path is the current one), the real-time factor of the plant
-alone, Newton iterations and Jacobians per step, and the accuracy against a fine reference (tree
-layout, Newton tolerance 1e-13, 8 substeps): largest pose deviation and largest rod-length
-error. Then Exudyn's own timers split the default variant's solver time.
+Newton tolerance 1e-10, a fresh Newton matrix every step; its Python path is the current one),
+the real-time factor of the plant alone, Newton iterations and Jacobians per step, and the
+accuracy against a fine reference (tree layout, Newton tolerance 1e-13, 8 substeps, fresh
+matrices): largest pose deviation and largest rod-length error. Then the default (Newton matrix
+kept across steps, LockstepConfig.reuse_jacobian) against the same layout with a fresh matrix
+every step, and Exudyn's own timers split both variants' solver time.
 """
 
 from __future__ import annotations
@@ -25,13 +27,18 @@ from dataclasses import dataclass
 import exudyn as exu
 import numpy as np
 
-from plant_exudyn.parallel_robot import DEFAULT_NEWTON_TOLERANCE, ParallelRobotUnit
+from plant_exudyn.parallel_robot import (
+    DEFAULT_NEWTON_TOLERANCE,
+    DEFAULT_REUSE_JACOBIAN,
+    ParallelRobotUnit,
+)
 from plant_exudyn.rss_geometry import RSSGeometry
 from plant_exudyn.rss_kinematics import crank_tips, inverse_kinematics, platform_points
 
 GEOM = RSSGeometry()
 MS = 1_000_000
 OLD_DEFAULT = "split, old settings (old default)"
+FRESH = "rigid, fresh Jacobian every step"
 
 
 @dataclass(frozen=True)
@@ -42,11 +49,15 @@ class Variant:
     tolerance: float = DEFAULT_NEWTON_TOLERANCE
     substeps: int = 1
     linear_solver: str = "EigenDense"
+    reuse_jacobian: bool = DEFAULT_REUSE_JACOBIAN
 
 
 VARIANTS = (
     Variant("rigid bodies (default)"),
-    Variant(OLD_DEFAULT, layout="split", tolerance=1e-10, linear_solver="EXUdense"),
+    Variant(FRESH, reuse_jacobian=False),
+    Variant(
+        OLD_DEFAULT, layout="split", tolerance=1e-10, linear_solver="EXUdense", reuse_jacobian=False
+    ),
     Variant("split, current solver settings", layout="split"),
     Variant("two trees", layout="two"),
     Variant("one multi-root tree", layout="single"),
@@ -57,7 +68,7 @@ VARIANTS = (
     Variant("rigid, trapezoidal index-2", solver="TrapezoidalIndex2"),
     Variant("rigid, 2 substeps", substeps=2),
 )
-REFERENCE = Variant("reference", layout="split", tolerance=1e-13, substeps=8)
+REFERENCE = Variant("reference", layout="split", tolerance=1e-13, substeps=8, reuse_jacobian=False)
 TIMERS = ("totalJacobian", "factorization", "massMatrix", "ODE2RHS", "AERHS", "reactionForces")
 
 
@@ -90,6 +101,7 @@ def make_unit(v: Variant) -> ParallelRobotUnit:
         solver=v.solver,
         newton_tolerance=v.tolerance,
         substeps=v.substeps,
+        reuse_jacobian=v.reuse_jacobian,
     )
     unit.setup({}, 0)
     unit.stepper.settings.linearSolver.solverType = getattr(exu.LinearSolverType, v.linear_solver)
@@ -184,9 +196,20 @@ def main() -> None:
         "RTF = real-time factor of the plant alone; Newton, Jac = iterations and Jacobians per "
         "step; pose err = max |pose - reference| (m, rad); rod err = max |rod length - L| (m)"
     )
-    default = best[VARIANTS[0].label]
-    timers = ", ".join(f"{k} {t:.1f}" for k, t in default["timers"].items())
-    print(f"default solver, Exudyn timers in us per step: {timers}")
+    default, fresh = best[VARIANTS[0].label], best[FRESH]
+    for label, r in (("default", default), ("fresh Jacobian", fresh)):
+        timers = ", ".join(f"{k} {t:.1f}" for k, t in r["timers"].items())
+        print(f"{label} solver, Exudyn timers in us per step: {timers}")
+    gain = fresh["total"] / default["total"]
+    solver_gain = fresh["us"][2] / default["us"][2]
+    agree = float(np.max(np.abs(default["poses"] - fresh["poses"])))
+    print(
+        f"Jacobian kept across steps (default) vs fresh every step: {default['total']:.1f} vs "
+        f"{fresh['total']:.1f} us per step (x{gain:.2f}; solver alone x{solver_gain:.2f}), "
+        f"{default['jacobians']:.2f} vs {fresh['jacobians']:.2f} Jacobians and "
+        f"{default['newton']:.2f} vs {fresh['newton']:.2f} Newton iterations per step, "
+        f"poses agree to {agree:.1e}"
+    )
     rtf = max(1e3 / r["total"] for r in best.values())
     fastest = max(best, key=lambda k: 1e3 / best[k]["total"])
     print(f"best real-time factor of the plant alone: {rtf:.2f} ({fastest})")

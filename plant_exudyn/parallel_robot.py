@@ -64,8 +64,9 @@ DEFAULT_NEWTON_TOLERANCE = 1e-8
 same pose error against a fine reference and rods within 1e-12 m (bench_parallel_plant.py)."""
 DEFAULT_REUSE_JACOBIAN = True
 """Keep Newton's matrix across 1 ms steps (LockstepConfig.reuse_jacobian) with the implicit
-solvers: ~3 Newton iterations per step instead of ~2.5, but ~0.2 matrices instead of 1
-(bench_parallel_plant.py)."""
+solvers: ~3.0 Newton iterations per step instead of ~2.1, but ~0.14 matrices instead of 1, so
+the solver costs ~60 instead of ~69 us per step; poses agree to ~3e-11 (bench_parallel_plant.py).
+"""
 
 
 def build_model(
