@@ -47,6 +47,19 @@ def per_call(fn, n: int) -> float:
     return float(np.median(runs))
 
 
+def best_per_call(fns, n: int, rounds: int = 9) -> list[float]:
+    """Best over interleaved rounds of the mean wall time (s) per call of each fn: a shared
+    machine's slow spells then hit every candidate alike."""
+    best = [float("inf")] * len(fns)
+    for _ in range(rounds):
+        for i, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            best[i] = min(best[i], (time.perf_counter() - t0) / n)
+    return best
+
+
 def bench_sensor() -> None:
     rng = np.random.default_rng(0)
     for names in (["serial_ee"], ["platform", "base"], ["serial_ee", "platform", "base"]):
@@ -54,8 +67,13 @@ def bench_sensor() -> None:
             sensor = CTrackSensor([default_target(n) for n in names], CameraConfig(refine=refine))
             poses = {n: POSES[n] for n in names}
             points = sum(sensor.targets[n].size for n in names)
-            dt = per_call(lambda s=sensor, p=poses: s.measure(p, rng), 300)
-            ref = per_call(lambda s=sensor, p=poses: reference_measure(s, p, rng), 300)
+            dt, ref = best_per_call(
+                [
+                    lambda s=sensor, p=poses: s.measure(p, rng),
+                    lambda s=sensor, p=poses: reference_measure(s, p, rng),
+                ],
+                100,
+            )
             label = "DLT + Gauss-Newton" if refine else "DLT only"
             print(
                 f"sensor frame, {'+'.join(names):26s} {points:2d} reflectors, {label:18s}: "
@@ -75,7 +93,7 @@ def bench_sensor_unit() -> None:
             u.do_step(0, PERIOD_NS)
             u.get_outputs()
 
-        dt = per_call(step, 300)
+        (dt,) = best_per_call([step], 100)
         print(
             f"PhotogrammetryUnit {'+'.join(names):17s}: {dt * 1e3:.3f} ms per 29 Hz frame, "
             f"{dt / (PERIOD_NS * 1e-6) * 1e6:.1f} us per 1 ms simulated"
