@@ -169,30 +169,16 @@ class CTrackSensor:
         hidden = hidden or {}
         noise = (rng.standard_normal(self._noise_index.size) * sigma)[self._noise_index]
         targets = list(self.targets.values())
-        t_sb, pts = [], []
-        for target, model in zip(targets, self._models, strict=True):
-            t = self.sensor_from_world @ pose_to_transform(
-                np.asarray(true_poses[target.name], float)
-            )
-            t_sb.append(t)
-            pts.append(model @ t[:3, :3].T + t[:3, 3])
+        t_sb = [
+            self.sensor_from_world @ pose_to_transform(np.asarray(true_poses[t.name], float))
+            for t in targets
+        ]
+        pts = [m @ t[:3, :3].T + t[:3, 3] for m, t in zip(self._models, t_sb, strict=True)]
         pts_s = np.concatenate(pts) if len(pts) > 1 else pts[0]
         pts_c = self.camera.to_camera(pts_s)
         uv = self.camera.image(pts_c)
         mask = np.all(self.camera.visible(pts_s, pts_c, uv), axis=0)
-        counts, valid = [], []
-        for k, target in enumerate(targets):
-            used = mask[self._bounds[k] : self._bounds[k + 1]]  # a view: edits reach `mask`
-            self._restrict(target, used, pts[k], t_sb[k], hidden.get(target.name))
-            n = int(np.count_nonzero(used))
-            counts.append(n)
-            # the full set passed the collinearity check at construction
-            ok = n == target.size or (
-                n >= 3 and line_spread(self._models[k][used]) >= COLLINEAR_TOL
-            )
-            valid.append(ok)
-            if not ok:
-                used[:] = False
+        counts, valid = self._select(mask, pts, t_sb, hidden)
         fits = iter(())
         if any(valid):
             measured = self.camera.triangulate(uv[:, mask] + noise[:, mask])
@@ -202,6 +188,30 @@ class CTrackSensor:
             t.name: Frame(next(fits) if ok else None, n, t_sb[k])
             for k, (t, ok, n) in enumerate(zip(targets, valid, counts, strict=True))
         }
+
+    def _select(
+        self,
+        mask: np.ndarray,
+        pts: list[np.ndarray],
+        t_sb: list[np.ndarray],
+        hidden: Mapping[str, np.ndarray],
+    ) -> tuple[list[int], list[bool]]:
+        """Reflectors used per target and whether each target yields a pose; `mask` (all seen
+        reflectors, stacked) is narrowed in place to the used reflectors of valid targets."""
+        counts, valid = [], []
+        for k, target in enumerate(self.targets.values()):
+            used = mask[self._bounds[k] : self._bounds[k + 1]]  # a view: edits reach `mask`
+            self._restrict(target, used, pts[k], t_sb[k], hidden.get(target.name))
+            n = int(np.count_nonzero(used))
+            # the full set passed the collinearity check at construction
+            ok = n == target.size or (
+                n >= 3 and line_spread(self._models[k][used]) >= COLLINEAR_TOL
+            )
+            if not ok:
+                used[:] = False
+            counts.append(n)
+            valid.append(ok)
+        return counts, valid
 
 
 def _noise_index(sizes: list[int]) -> np.ndarray:

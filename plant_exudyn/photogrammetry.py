@@ -121,15 +121,17 @@ class DualCamera:
         Linear (DLT) triangulation: the homogeneous point X = (x, 1) solves u M_j[2] - M_j[0] = 0
         and v M_j[2] - M_j[1] = 0 for j = 1, 2 (eq. 3.1 rearranged) in the total-least-squares
         sense (rows normalised; X the smallest right singular vector of the 4x4 system), then
-        optionally refined by Gauss-Newton on the reprojection error, the maximum-likelihood
-        point for Gaussian pixel noise. All points are solved at once (batched 3x3 algebra).
+        optionally refined by two Gauss-Newton steps on the reprojection error, which converge
+        to the maximum-likelihood point for Gaussian pixel noise. All points are solved at once
+        (batched 3x3 algebra, no SVD per point).
         """
         m = self.projections
         a = uv[..., None] * m[:, None, 2:3, :] - m[:, None, :2, :]  # (2, n, 2, 4)
         a = a.transpose(1, 0, 2, 3).reshape(-1, 4, 4)
         a /= np.sqrt(np.einsum("nij,nij->ni", a, a))[..., None]
-        # Gauss-Newton converges to the same point from the least-squares start (the two
-        # starts differ by ~1e-9 m, which two steps shrink below round-off).
+        # Refined, Gauss-Newton starts from the plain least-squares x: it lies ~1e-7..1e-6 m
+        # from the singular-vector point at the default noise, and two steps take both starts
+        # to the same point to round-off.
         points = _smallest_singular_point(a, sweeps=0 if self.config.refine else 2)
         if self.config.refine:
             uv_n = uv.transpose(1, 0, 2).reshape(-1, 4, 1)  # (n, [u_1, v_1, u_2, v_2], 1)
@@ -159,8 +161,8 @@ def _smallest_singular_point(a: np.ndarray, sweeps: int = 2) -> np.ndarray:
     Stationarity of |a X|^2 / |X|^2 gives (G - lam I) x = -b with G = A^T A, b = A^T a_4,
     A = a[:, :, :3] and lam = |a X|^2 / |X|^2 the smallest eigenvalue of a^T a. Starting from
     the least-squares x (lam = 0, sweeps = 0), each sweep of the fixed point x = x_ls + lam G^-1 x
-    contracts the error by lam |G^-1| (~1e-6 at the default pixel noise); two sweeps reach the
-    SVD solution to round-off without an SVD per point. Exact for noise-free image points.
+    contracts the error by lam |G^-1| (~1e-8 at the default pixel noise, growing with its
+    square); two sweeps reach the SVD solution to round-off. Exact for noise-free image points.
     """
     big_a, a4 = a[..., :3], a[..., 3:4]
     big_a_t = big_a.swapaxes(1, 2)
