@@ -40,11 +40,25 @@ def matrix_to_euler_zyx(r: np.ndarray) -> np.ndarray:
 
 
 def pose_to_transform(pose: np.ndarray) -> np.ndarray:
-    """[x, y, z, alpha, beta, gamma] -> 4x4 homogeneous transform."""
-    t = np.eye(4)
-    t[:3, :3] = euler_zyx_to_matrix(pose[3], pose[4], pose[5])
-    t[:3, 3] = pose[:3]
-    return t
+    """[x, y, z, alpha, beta, gamma] -> 4x4 homogeneous transform (R of eq. 3.3, written out
+    in scalar math: it runs for every tracked body at every camera frame)."""
+    x, y, z, a, b, g = np.asarray(pose, dtype=float).tolist()
+    ca, sa, cb, sb, cg, sg = (
+        math.cos(a),
+        math.sin(a),
+        math.cos(b),
+        math.sin(b),
+        math.cos(g),
+        math.sin(g),
+    )
+    return np.array(
+        [
+            [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg, x],
+            [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg, y],
+            [-sb, cb * sg, cb * cg, z],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
 
 
 def transform_to_pose(t: np.ndarray) -> np.ndarray:
