@@ -17,6 +17,7 @@ EXAMPLES = """examples:
   cosim export smc --fmi 2 -o out/                standalone FMI 2.0 co-simulation FMU
   cosim export smc --fmi 3 -o out/                the same controller as FMI 3.0
   cosim list                                      controllers and unit kinds
+  cosim describe serial_robot                     ports and parameters of a kind or controller
 """
 
 
@@ -70,6 +71,23 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
     e.add_argument("-o", "--output", type=Path, default=Path("."), help="output folder")
     sub.add_parser("list", help="list controllers and unit kinds")
+    d = sub.add_parser(
+        "describe",
+        help="ports and parameters of a unit kind or a controller",
+        description="Show the inputs, outputs and parameters (sizes, units, defaults) of a unit "
+        "kind or a registry controller, as a scenario names them.",
+        epilog="examples:\n  cosim describe serial_robot\n  cosim describe smc\n"
+        "  cosim describe sinusoid --option size=6",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    d.add_argument("name", help="unit kind or controller name (see cosim list)")
+    d.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="constructor option of a kind (or build option of a controller); YAML value",
+    )
     return p
 
 
@@ -163,9 +181,30 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _describe(args: argparse.Namespace) -> int:
+    import yaml
+
+    from cosim.describe import describe_name, format_description
+
+    options = {}
+    for item in args.option:
+        key, eq, value = item.partition("=")
+        if not eq:
+            raise KeyError(f"--option expects KEY=VALUE, got {item!r}")
+        options[key] = yaml.safe_load(value)
+    print(format_description(*describe_name(args.name, options)))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    verbs = {"run": _run, "validate": _validate, "export": _export, "list": _list}
+    verbs = {
+        "run": _run,
+        "validate": _validate,
+        "export": _export,
+        "list": _list,
+        "describe": _describe,
+    }
     try:
         return verbs[args.verb](args)
     except CosimError as e:
