@@ -48,7 +48,6 @@ class _Slot:
     outputs: dict[str, np.ndarray] = field(default_factory=dict)
     out_time: int = 0
     prev_outputs: dict[str, np.ndarray] = field(default_factory=dict)
-    prev_time: int = 0
     sources: list[tuple[str, _Slot, str, bool]] = field(default_factory=list)
     steps: int = 0
     feedthrough: bool = True
@@ -130,7 +129,7 @@ class Execution:
         entry.unit.start()
         slot.outputs = entry.unit.get_outputs()
         slot.prev_outputs = slot.outputs
-        slot.out_time = slot.prev_time = self.start_ns
+        slot.out_time = self.start_ns
 
     def _loop(self) -> None:
         slots = [self._slots[n] for n in self.order]
@@ -168,7 +167,7 @@ class Execution:
             unit.set_inputs(values)
         dt = slot.period_ns
         unit.do_step(t, dt)
-        slot.prev_outputs, slot.prev_time = slot.outputs, slot.out_time
+        slot.prev_outputs = slot.outputs
         slot.outputs = unit.get_outputs()
         slot.out_time = t if slot.feedthrough else t + dt
         slot.steps += 1

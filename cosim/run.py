@@ -82,7 +82,7 @@ def run_plan(
         raise
     wall = time.perf_counter() - t0
     result = RunResult(folder, csv, wall, to_s(stop - s.time.start))
-    result.metrics, result.plots = _analyse(plan, csv, folder, to_s(stop))
+    result.metrics, result.plots = _analyse(plan, csv, folder)
     manifest.update(
         status="completed",
         wall_time_s=wall,
@@ -99,9 +99,9 @@ def run_plan(
     return result
 
 
-def _analyse(plan: Plan, csv: Path, folder: Path, end_s: float) -> tuple[dict, list[Path]]:
-    """Metrics and plots of the run; those whose window starts after the end are skipped
-    (a run shortened with --stop)."""
+def _analyse(plan: Plan, csv: Path, folder: Path) -> tuple[dict, list[Path]]:
+    """Metrics and plots of what the CSV holds; those whose window starts after its last row
+    are skipped (a run shortened with --stop, or one that failed)."""
     from cosim.recording import read_csv
     from cosim.report import write_report
     from cosim.scenario.specs import metric_specs, plot_specs
@@ -109,25 +109,20 @@ def _analyse(plan: Plan, csv: Path, folder: Path, end_s: float) -> tuple[dict, l
     s = plan.scenario
     if not s.metrics and not s.plots:
         return {}, []
+    rec = read_csv(csv)
+    end_s = float(rec.time[-1]) if len(rec) else 0.0
     plots = [p for p in plot_specs(s) if p.start < end_s]
     specs = [m for m in metric_specs(s) if m.start < end_s]
-    metrics = write_report(folder, read_csv(csv), specs, plots, s.description or s.name)
+    metrics = write_report(folder, rec, specs, plots, s.description or s.name)
     return metrics, [folder / f"{p.name}.png" for p in plots]
 
 
 def _analyse_partial(plan: Plan, csv: Path, folder: Path) -> None:
     """After a failure: plots of what was recorded, if there is anything to show."""
     try:
-        _analyse(plan, csv, folder, read_csv_end(csv))
+        _analyse(plan, csv, folder)
     except Exception:  # the run's own error is what matters; the CSV stays either way
         pass
-
-
-def read_csv_end(csv: Path) -> float:
-    from cosim.recording import read_csv
-
-    rec = read_csv(csv)
-    return float(rec.time[-1]) if len(rec) else 0.0
 
 
 def _manifest(plan: Plan, stop_ns: int) -> dict:

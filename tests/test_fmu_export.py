@@ -35,20 +35,6 @@ CASES = [(name, v) for name in STEPS for v in (2, 3)]
 HEADERS = fb.FMI_HEADERS
 
 
-@pytest.fixture(scope="module")
-def built():
-    """(name, version) -> (StepFunction, path), built on demand through the default cache."""
-    cache: dict = {}
-
-    def get(name: str, version: int):
-        if (name, version) not in cache:
-            step = STEPS[name]()
-            cache[name, version] = (step, fb.build_fmu(step, version))
-        return cache[name, version]
-
-    return get
-
-
 @pytest.mark.parametrize(("name", "version"), CASES)
 def test_fmpy_validation_finds_no_problems(built, name, version):
     _, path = built(name, version)

@@ -23,19 +23,6 @@ CASES = [(name, v) for name in STEPS for v in (2, 3)]
 DT_NS = 1_000_000
 
 
-@pytest.fixture(scope="module")
-def built():
-    cache: dict = {}
-
-    def get(name: str, version: int):
-        if (name, version) not in cache:
-            step = STEPS[name]()
-            cache[name, version] = (step, build_fmu(step, version))
-        return cache[name, version]
-
-    return get
-
-
 @pytest.fixture
 def pi_unit(built, request):
     """A started FmuUnit of the test controller; FMI version from the test parameter."""

@@ -56,14 +56,15 @@ def test_good_scenario_plans_and_runs(tmp_path):
     assert '"status": "completed"' in manifest and "real_time_factor" in manifest
 
 
-def test_every_problem_is_reported_with_its_key_path(tmp_path):
+def test_schema_problems_are_reported_together_before_wiring(tmp_path):
     bad = GOOD.replace("omega: 31.41592653589793", "omega: 31.41592653589793, omegaa: 1").replace(
         "0.2 s", "3 parsecs"
     )
     bad = bad.replace("kind: constant", "kind: konstant").replace("record: {", "recrd: {")
     paths = {p.path for p in problems_of(write(tmp_path, bad))}
-    assert "time.stop" in paths  # bad duration
-    assert "recrd" in paths  # unknown top-level key
+    # the bad duration and the unknown key together; the unknown kind and parameter are wiring
+    # problems, reported once the schema is clean (test_semantic_problems_together)
+    assert paths == {"time.stop", "recrd"}
 
 
 def test_semantic_problems_together(tmp_path):
