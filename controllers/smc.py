@@ -20,7 +20,18 @@ Ks = lambda_s m_j, Ki = lambda_i m_j, Kr = lambda_r m_j, with lambda_s = 100 1/s
 = 0.1, far inside the discrete limit of 2 even where M_jj(q) is a few times smaller),
 lambda_i = lambda_s^2 / 4 (the loop M s_dot + Ks s + Ki int s = dU is critically damped, double
 pole at -lambda_s / 2), lambda_r = 25 1/s (Kr / Ks = 0.25, close to the thesis' 50/180; chatter
-in s per sample ~ lambda_r dt = 0.025 rad/s), zeta = 20 1/s, phi = 0.05 rad/s.
+in s per sample ~ lambda_r dt = 0.025 rad/s), zeta = 20 1/s, phi = 0.5 rad/s.
+
+Boundary layer (why phi = 0.5 rad/s). Inside the layer sat(s / phi) is a proportional gain
+Kr / phi on s, so the discrete loop s_{k+1} = (I - dt M^-1 K) s_k has K = Ks + Kr / phi. The
+gains are scaled by the diagonal of M, but the joints are coupled: (M^-1)_jj M_jj reaches 3.4
+on J3 along the 0.5 rad/s reference, and dt * max eig(M^-1 K) is then 2.75 for phi = 0.05
+(Kr / phi = 5 Ks): above the discrete limit 2, the torque alternates every sample with the
+sat() clipping it (J2 at t = 5 s: -1699, +934, -1699 N m). With phi = 0.5 (Kr / phi = Ks / 2)
+the maximum is 0.69 < 1: the loop inside the layer is monotone and the torque's sample-to-
+sample change equals that of the inverse dynamics along the reference
+(tests/test_serial_smc.py). The sgn option (switching = 0, eq. 6.10 as printed) switches by
+2 Kr between samples whenever s changes sign: at 1 ms it chatters by design.
 
 Error bound after the transient (linear part, decoupled joints, switching term dissipative):
 the impulse response of s / dU = p / (m p^2 + Ks p + Ki) at critical damping has L1 norm
@@ -43,7 +54,7 @@ LAMBDA_S = 100.0
 LAMBDA_I = LAMBDA_S**2 / 4.0
 LAMBDA_R = 25.0
 ZETA = 20.0
-PHI = 0.05
+PHI = 0.5
 
 
 def default_gains(params: M20iAParameters, nominal_scale: float = 0.8) -> dict[str, np.ndarray]:

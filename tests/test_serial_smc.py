@@ -58,9 +58,49 @@ def test_converges_below_the_derived_bound(both):
     bound = error_bound(defaults["Ks"], defaults["zeta"], lumped_uncertainty(rec, 0.8, 2.0))
     worst = np.max(np.abs(err), axis=0)
     assert np.all(worst < bound), (worst, bound)
-    # and it converged: the last second is no worse than the whole window after 1 s
-    last = np.max(np.abs(err[rec.time >= 9.0]), axis=0)
-    assert np.all(last <= worst)
+
+
+def test_error_does_not_grow(both):
+    """The RMS error over the last disturbance period (2 pi s) is no larger than 1.5 x that of
+    the first one after the transient: a loop that slowly diverges or starts ringing fails."""
+    _, result = both["serial_smc"]
+    rec = read_csv(result.csv)
+    err = rec.signal("reference.y") - rec.signal("robot.q")
+    first = (rec.time >= 1.0) & (rec.time < 1.0 + 2 * np.pi)
+    last = (rec.time >= 10.0 - 2 * np.pi) & (rec.time < 10.0)
+    rms_first = np.sqrt(np.mean(err[first] ** 2, axis=0))
+    rms_last = np.sqrt(np.mean(err[last] ** 2, axis=0))
+    assert np.all(rms_last <= 1.5 * rms_first), (rms_first, rms_last)
+
+
+def reference_torque(t: np.ndarray, amp: np.ndarray) -> np.ndarray:
+    """M qdd_d + C qd_d + G + tau_f along the 0.5 rad/s reference, plus the disturbance: the
+    torque the motion itself needs (true model)."""
+    dyn = SerialDynamics(M20iAParameters())
+    out = []
+    for tk in t:
+        q, qd, qdd = (
+            amp * np.sin(0.5 * tk),
+            0.5 * amp * np.cos(0.5 * tk),
+            -0.25 * amp * np.sin(0.5 * tk),
+        )
+        v = np.array(dyn.inverse_dynamics(q, qd, qdd)).ravel() + np.array(dyn.friction(qd)).ravel()
+        out.append(v + 2.0 * np.r_[np.full(3, np.sin(tk)), np.full(3, np.cos(tk))])
+    return np.array(out)
+
+
+def test_torque_is_smooth(both):
+    """Issue 7, defect 10: after the transient the torque's change from one 1 ms sample to the
+    next is at most 1.5 x the largest change of the reference torque (inverse dynamics along the
+    reference) between two samples; the old boundary layer (phi = 0.05) alternated by ~2600 N m
+    on J2, 20000 x that bound (controllers/smc.py, "Boundary layer")."""
+    _, result = both["serial_smc"]
+    rec = read_csv(result.csv).window(1.0)
+    step = np.max(np.abs(np.diff(rec.signal("smc.tau"), axis=0)), axis=0)
+    amp = np.max(np.abs(rec.signal("reference.y")), axis=0)
+    ref = reference_torque(np.arange(1.0, 10.0, 0.001), amp)
+    bound = 1.5 * np.max(np.abs(np.diff(ref, axis=0)), axis=0)
+    assert np.all(step <= bound), (step, bound)
 
 
 def test_no_disturbance_is_smaller_still(both):
