@@ -20,6 +20,9 @@ _FACTORIES: dict[str, tuple[str, str]] = {
     "rbf_smc": ("controllers.rbf_tuner", "make_rbf_smc"),
     "bp_smc": ("controllers.bp_tuner", "make_bp_smc"),
     "sn_smc": ("controllers.sn_tuner", "make_sn_smc"),
+    "drnn_asmc": ("controllers.asmc", "make_drnn_asmc"),
+    "rnn_asmc": ("controllers.asmc", "make_rnn_asmc"),
+    "rbf_asmc": ("controllers.asmc", "make_rbf_asmc"),
 }
 
 

@@ -57,6 +57,9 @@ def _controller(name: str, cfg: UnitConfig, base: Path) -> Unit:
         step = factory(**cfg.build)
     except TypeError as e:
         raise KindError("build", f"bad build options for {cfg.controller}: {e}") from e
+    except ValueError as e:  # a factory's own check; `key` (if any) is the path under build
+        key = getattr(e, "key", None)
+        raise KindError(f"build.{key}" if key else "build", f"{cfg.controller}: {e}") from e
     return ControllerUnit(name, step, cfg.fmi)
 
 

@@ -1,0 +1,185 @@
+"""Adaptive sliding mode control of the serial robot with a neural uncertainty estimate
+(thesis 6.5.3, eq. 6.20): DRNN-ASMC, and the RNN-ASMC and RBF-ASMC of section 6.6.2.
+
+    e = q_d - q,  s = e_dot + zeta e,  qd_r = qd_d + zeta e,  qdd_r = qdd_d + zeta e_dot
+                                                                        (eqs. 6.4-6.6)
+    tau_n = M0 qdd_r + C0 qd_r + G0 + tau_f0                            (eq. 6.8)
+    tau = tau_n + dU_hat + Ks s + Ki int(s) dt + Kr sw(s)               (eq. 6.20)
+
+dU_hat is the network's estimate of the lumped uncertainty dU of eq. 6.9 (eq. 6.18), from the
+inputs X = [e_1, e_dot_1, ..., e_6, e_dot_6] and its own previous output, adapted by eq. 6.30
+on the estimates (controllers/nn_estimators.py: law, discretisation, projection box).
+
+The SMC part is controllers/smc.py's, with the same parameter ports and defaults (gains as
+rates times the nominal inertia: the thesis' Ks = 180, Ki = 120, Kr0 = 50 on every joint would
+be unstable on the wrist at 1 ms, see smc.py); Kr is constant. sw(s) = sat(s / phi) by default
+(switching = 1): with sgn (eq. 6.10) the torque jumps by 2 Kr between 1 ms samples whenever s
+changes sign (smc.py, "Boundary layer").
+
+Discretisation at dt (the controller period, 1 ms): the integral of s by forward Euler
+(xi_I(k+1) = xi_I(k) + dt s_k, tau_k uses xi_I(k), as smc.py); the network by forward Euler
+with projection (nn_estimators.py); the feedback Y_(k-1) is the previous sample's output.
+
+Network scale. u_scale_j = ACCEL m_j / sum_i G_L,i(0) (m_j the nominal inertia of joint j):
+the thesis' initial weights 1 then estimate ACCEL m_j = 0.1 rad/s^2 x m_j. Rates are the
+integral actions lambda_g (1/s^2) each parameter group contributes at the initial parameters
+(nn_estimators.adaptation_gains): lambda_W = LAMBDA_NN = lambda_i of the SMC, so the estimate's
+initial action equals the SMC integral's; the inner groups (b, c, W_n) get INNER x that.
+
+State xi = [int(s) (6), Y_(k-1) (6), theta (n_theta)]; outputs tau, s, e and dU_hat.
+Build options: `network` (nn_estimators.network_config: nodes, init, box, rates).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from controllers import smc
+from controllers.nn_estimators import (
+    N_IN,
+    NetworkConfig,
+    adaptation_gains,
+    estimator_step,
+    network_config,
+    output_scale,
+)
+from controllers.serial_dynamics import SerialDynamics
+from controllers.spec import StepFunction, parameter_ports, slices, split_symbols
+from cosim.unit import Port
+from plant_exudyn.m20ia import M20iAParameters
+
+ACCEL = 0.1  # rad/s^2: what the initial weights estimate, times the joint inertia
+LAMBDA_NN = smc.LAMBDA_I
+INNER = 1e-4
+DESCRIPTIONS = {
+    "drnn": "DRNN-based adaptive SMC of the serial robot (eqs. 6.4-6.30)",
+    "rnn": "adaptive SMC of the serial robot with a shallow recurrent network (6.6.2)",
+    "rbf": "adaptive SMC of the serial robot with a shallow RBF network (6.6.2)",
+}
+
+
+INPUTS = tuple(
+    Port(n, 6, u, d)
+    for n, u, d in (
+        ("q_d", "rad", "desired joint angles"),
+        ("qd_d", "rad/s", "desired joint speeds"),
+        ("qdd_d", "rad/s2", "desired joint accelerations"),
+        ("q", "rad", "measured joint angles"),
+        ("qd", "rad/s", "measured joint speeds"),
+    )
+)
+OUTPUTS = (
+    Port("tau", 6, "N.m", "control torque (eq. 6.20)"),
+    Port("s", 6, "rad/s", "sliding variable (eq. 6.5)"),
+    Port("e", 6, "rad", "position error q_d - q (eq. 6.4)"),
+    Port("dU_hat", 6, "N.m", "estimated lumped uncertainty (eq. 6.18)"),
+)
+
+
+def switching_term(s: ca.SX, phi: ca.SX, switching: ca.SX) -> ca.SX:
+    """sat(s / phi) if switching = 1, sgn(s) (eq. 6.10) if 0."""
+    sat = ca.fmin(ca.fmax(s / phi, -1.0), 1.0)
+    return ca.if_else(switching > 0.5, sat, ca.sign(s))
+
+
+def default_rates(lam: float) -> dict[str, float]:
+    return {"W": lam, "b": INNER * lam, "c": INNER * lam, "Wn": INNER * lam}
+
+
+def estimator_setup(kind: str, network, inertia: np.ndarray, lam: float):
+    """(NetworkConfig, u_scale, Gamma's diagonal) of a `kind` network for axes of `inertia`."""
+    cfg = network_config(kind, network, default_rates(lam))
+    u_scale = output_scale(cfg, inertia, ACCEL)
+    return cfg, u_scale, adaptation_gains(cfg, u_scale, inertia)
+
+
+def interleave(e: ca.SX, e_dot: ca.SX) -> ca.SX:
+    """X = [e_1, e_dot_1, ..., e_6, e_dot_6] (the input of eq. 6.12)."""
+    return ca.vertcat(*[v for k in range(6) for v in (e[k], e_dot[k])])
+
+
+def state_slices(cfg: NetworkConfig) -> dict[str, slice]:
+    return slices({"integral": 6, "y": 6, "theta": cfg.network.n_theta})
+
+
+def make_asmc(
+    kind: str, params: M20iAParameters | None = None, network=None, **overrides: object
+) -> StepFunction:
+    """The `kind` ('drnn', 'rnn', 'rbf') ASMC; `overrides` replace smc.py's parameter defaults."""
+    params = params or M20iAParameters()
+    scale = float(np.asarray(overrides.get("nominal_scale", 0.8)))
+    dyn = SerialDynamics(params)
+    inertia = scale * np.diag(np.asarray(dyn.M(np.zeros(6)), float))
+    cfg, u_scale, gains = estimator_setup(kind, network, inertia, LAMBDA_NN)
+    defaults: dict[str, object] = {
+        "dt": 0.001,
+        "zeta": np.full(6, smc.ZETA),
+        **smc.default_gains(params, scale),
+        "phi": np.full(6, smc.PHI),
+        "switching": 1.0,
+        "nominal_scale": scale,
+        "tau_max": np.full(6, 1e6),
+    }
+    unknown = set(overrides) - set(defaults)
+    if unknown:
+        raise KeyError(
+            f"unknown {kind}_asmc parameter(s) {sorted(unknown)}; known: {sorted(defaults)}"
+        )
+    defaults.update(overrides)
+    sl = state_slices(cfg)
+    xi0 = np.zeros(sl["theta"].stop)
+    xi0[sl["theta"]] = cfg.theta0
+    return StepFunction(
+        name=f"{kind}_asmc",
+        description=DESCRIPTIONS[kind],
+        function=_build(dyn, cfg, gains, u_scale, kind),
+        inputs=INPUTS,
+        outputs=OUTPUTS,
+        parameters=parameter_ports(smc._PARAMETERS, defaults),
+        initial_state=tuple(float(v) for v in xi0),
+    )
+
+
+def _build(dyn: SerialDynamics, cfg: NetworkConfig, gains, u_scale, kind: str) -> ca.Function:
+    sl = state_slices(cfg)
+    n_p = sum(size for size, _, _ in smc._PARAMETERS.values())
+    u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", sl["theta"].stop), ca.SX.sym("p", n_p)
+    q_d, qd_d, qdd_d, q, qd = (u[6 * k : 6 * k + 6] for k in range(5))
+    par = split_symbols(p, {name: size for name, (size, _, _) in smc._PARAMETERS.items()})
+    e, e_dot = q_d - q, qd_d - qd
+    s = e_dot + par["zeta"] * e
+    qd_r, qdd_r = qd_d + par["zeta"] * e, qdd_d + par["zeta"] * e_dot
+    m, c = dyn.mass_matrix(q), dyn.coriolis_matrix(q, qd)
+    tau_n = par["nominal_scale"] * (m @ qdd_r + c @ qd_r + dyn.gravity(q) + dyn.friction_torque(qd))
+    x = interleave(e, e_dot)
+    assert x.shape[0] == N_IN
+    du_hat, y, theta_next = estimator_step(
+        cfg, gains, x, xi[sl["y"]], xi[sl["theta"]], s, ca.DM(u_scale), par["dt"]
+    )
+    sw = switching_term(s, par["phi"], par["switching"])
+    integral = xi[sl["integral"]]
+    tau = tau_n + du_hat + par["Ks"] * s + par["Ki"] * integral + par["Kr"] * sw
+    tau = ca.fmin(ca.fmax(tau, -par["tau_max"]), par["tau_max"])
+    y_out = ca.vertcat(tau, s, e, du_hat)
+    xi_next = ca.vertcat(integral + par["dt"] * s, y, theta_next)
+    return ca.Function(
+        f"{kind}_asmc", [u, xi, p], [y_out, xi_next], ["u", "xi", "p"], ["y", "xi_next"]
+    )
+
+
+def make_drnn_asmc(
+    params: M20iAParameters | None = None, network=None, **overrides
+) -> StepFunction:
+    """DRNN-ASMC: three Gaussian layers of 6 nodes with output -> input feedback (6.5.2)."""
+    return make_asmc("drnn", params, network, **overrides)
+
+
+def make_rnn_asmc(params: M20iAParameters | None = None, network=None, **overrides) -> StepFunction:
+    """RNN-ASMC: one recurrent Gaussian layer (section 6.6.2)."""
+    return make_asmc("rnn", params, network, **overrides)
+
+
+def make_rbf_asmc(params: M20iAParameters | None = None, network=None, **overrides) -> StepFunction:
+    """RBF-ASMC: one Gaussian layer, no feedback (section 6.6.2)."""
+    return make_asmc("rbf", params, network, **overrides)
