@@ -1,0 +1,1 @@
+"""Links between partitions of one co-simulation (wire format, Zenoh transport)."""
