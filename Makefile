@@ -1,6 +1,6 @@
 # Two commands do everything on a fresh machine (Python 3.11 + gcc):
 #   make demo   set up, then run the main scenario end to end (results/serial_smc/)
-#   make test   set up, then lint, type-check and run the test suite
+#   make test   set up, then lint, check the package layers, type-check and run the tests
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -19,7 +19,8 @@ demo: setup
 	$(BIN)/cosim run scenarios/serial_smc.yaml
 
 test: setup
-	$(BIN)/ruff check cosim controllers plant_exudyn fmus tests bench
+	$(BIN)/ruff check afp_cell cosim controllers plant_exudyn fmus tests bench
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/mypy
 	$(BIN)/python -m pytest; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc

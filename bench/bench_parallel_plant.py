@@ -27,13 +27,13 @@ from dataclasses import dataclass
 import exudyn as exu
 import numpy as np
 
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_kinematics import crank_tips, inverse_kinematics, platform_points
 from plant_exudyn.parallel_robot import (
     DEFAULT_NEWTON_TOLERANCE,
     DEFAULT_REUSE_JACOBIAN,
     ParallelRobotUnit,
 )
-from plant_exudyn.rss_geometry import RSSGeometry
-from plant_exudyn.rss_kinematics import crank_tips, inverse_kinematics, platform_points
 
 GEOM = RSSGeometry()
 MS = 1_000_000

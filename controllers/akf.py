@@ -30,7 +30,7 @@ Choices the thesis leaves open, stated once:
 - valid = 0: predict only (eqs. 3.6-3.7); Q and the window are left unchanged, since a sample
   without a measurement carries no information about the process noise.
 - Euler angles: the innovation's angle components are wrapped to [-pi, pi) and the filtered
-  angles are wrapped back into [-pi, pi) after every step (pose convention of poses.py).
+  angles are wrapped back into [-pi, pi) after every step (pose convention of afp_cell/poses.py).
 
 Defaults: S and Q0 are the numbers of thesis section 5.6.3, S = 1e-4 diag(2, 2, 2.8, 2.5, 2.5,
 3) and Q0 = 1e-5 diag(6, 6, 8, 10, 12, 15, 5, 5, 5, 8, 8, 8), read in mm^2 and deg^2 (and
@@ -48,8 +48,8 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from controllers.spec import StepFunction, slices
-from cosim.unit import Port
+from controllers.layout import Field, Layout, LayoutError
+from controllers.spec import StepFunction
 
 DT = 0.034483  # s, C-Track 780 sample period (29 Hz)
 MM2, DEG2 = 1e-6, np.deg2rad(1.0) ** 2  # mm^2 -> m^2, deg^2 -> rad^2
@@ -62,11 +62,46 @@ P0_DIAG = S_DIAG + tuple(_SI.tolist())
 WINDOW = 20
 Q_RULES = ("recursion", "estimate")
 
+INPUTS = Layout(
+    "akf input",
+    (
+        Field("z", 6, "", "measured pose [x, y, z, alpha, beta, gamma] (m, rad)"),
+        Field("valid", 1, "", "1 = z is a new measurement, 0 = predict only", 1.0),
+    ),
+)
+OUTPUTS = Layout(
+    "akf output",
+    (
+        Field("pose", 6, "", "filtered pose (m, rad)"),
+        Field("rate", 6, "", "filtered rate (m/s, rad/s)"),
+        Field("q_diag", 12, "", "diagonal of the process covariance Q the next step uses"),
+    ),
+)
+PARAMETERS = Layout(
+    "akf parameter",
+    (
+        Field("dt", 1, "s", "sampling interval T of A (eq. 3.6)", DT),
+        Field("s_diag", 6, "", "measurement covariance S diagonal", S_DIAG),
+        Field("q0_diag", 12, "", "initial process covariance Q0 diagonal", Q0_DIAG),
+        Field("p0_diag", 12, "", "initial error covariance P0 diagonal", P0_DIAG),
+    ),
+)
 
-def state_layout(window: int) -> dict[str, slice]:
-    """Where each part of the filter state lives in xi (P column-major, buffers oldest first)."""
-    sizes = {"flag": 1, "psi": 12, "P": 144, "q": 12, "zbar": 12}
-    return slices(sizes | {"zeta": 12 * window, "delta": 12 * window})
+
+def state_layout(window: int) -> Layout:
+    """The filter state xi (P column-major, window buffers oldest first)."""
+    return Layout(
+        "akf state",
+        (
+            Field("flag", 1, "", "1 once initialised from the first valid measurement"),
+            Field("psi", 12, "", "filtered state [pose, rate] (eq. 3.5)"),
+            Field("P", 144, "", "error covariance, column-major"),
+            Field("q", 12, "", "diagonal of Q (before |.| with q_rule 'estimate')"),
+            Field("zbar", 12, "", "window mean of zeta (eq. 3.13)"),
+            Field("zeta", 12 * window, "", "window of zeta_j (eq. 3.12, filtered form)"),
+            Field("delta", 12 * window, "", "window of Delta_j (eq. 3.14)"),
+        ),
+    )
 
 
 def _wrap(a: ca.SX) -> ca.SX:
@@ -94,20 +129,26 @@ def make_akf(
     if q_rule not in Q_RULES:
         raise ValueError(f"akf: q_rule must be one of {Q_RULES}, got {q_rule!r}")
     rectify_state = q_rule == "recursion"
-    lay = state_layout(n)
-    nx = lay["delta"].stop
-    u, xi = ca.SX.sym("u", 7), ca.SX.sym("xi", nx)
-    p = ca.SX.sym("p", 1 + 6 + 12 + 12)
-    z, valid = u[0:6], u[6]
-    t, s, q0, p0 = p[0], p[1:7], p[7:19], p[19:31]
+    state = state_layout(n)
+    given: dict[str, object] = {"dt": dt, "s_diag": s_diag, "q0_diag": q0_diag, "p0_diag": p0_diag}
+    for name in ("s_diag", "q0_diag", "p0_diag"):  # a covariance diagonal is given whole
+        size = PARAMETERS.field(name).size
+        got = np.asarray(given[name], dtype=float).size
+        if got != size:
+            raise LayoutError(f"akf: {name} needs {size} values, got {got}")
+    values = PARAMETERS.resolve(given)
+    u, xi, p = INPUTS.symbol("u"), state.symbol("xi"), PARAMETERS.symbol("p")
+    inp, st, par = INPUTS.split(u), state.split(xi), PARAMETERS.split(p)
+    z, valid = inp["z"], inp["valid"]
+    t, s, q0, p0 = par["dt"], par["s_diag"], par["q0_diag"], par["p0_diag"]
 
-    flag = xi[lay["flag"]][0]
-    psi = xi[lay["psi"]]
-    pk = ca.reshape(xi[lay["P"]], 12, 12)
-    q, zbar = xi[lay["q"]], xi[lay["zbar"]]
+    flag = st["flag"]
+    psi = st["psi"]
+    pk = ca.reshape(st["P"], 12, 12)
+    q, zbar = st["q"], st["zbar"]
     q_used = q if rectify_state else ca.fabs(q)  # diagonal of the Q_{k-1} of eq. 3.7
-    zeta_buf = ca.reshape(xi[lay["zeta"]], 12, n)
-    delta_buf = ca.reshape(xi[lay["delta"]], 12, n)
+    zeta_buf = ca.reshape(st["zeta"], 12, n)
+    delta_buf = ca.reshape(st["delta"], 12, n)
 
     eye6 = ca.SX.eye(6)
     a = ca.blockcat([[eye6, t * eye6], [ca.SX.zeros(6, 6), eye6]])
@@ -139,53 +180,50 @@ def make_akf(
     zeta_buf_upd = ca.horzcat(zeta_buf[:, 1:], zeta)
     delta_buf_upd = ca.horzcat(delta_buf[:, 1:], delta)
 
-    measured = ca.vertcat(1.0, _wrap_pose(psi_upd), ca.vec(p_upd), q_upd, zbar_upd)
-    measured = ca.vertcat(measured, ca.vec(zeta_buf_upd), ca.vec(delta_buf_upd))
-    predicted = ca.vertcat(1.0, _wrap_pose(psi_pred), ca.vec(p_pred), xi[lay["q"].start :])
-    psi0 = _wrap_pose(ca.vertcat(z, ca.SX.zeros(6)))
-    first = ca.vertcat(1.0, psi0, ca.vec(ca.diag(p0)), q0, ca.SX.zeros(12 + 12 * n))
-    first = ca.vertcat(first, ca.repmat(-q0, n, 1))
+    measured = state.compose(
+        flag=1.0,
+        psi=_wrap_pose(psi_upd),
+        P=p_upd,
+        q=q_upd,
+        zbar=zbar_upd,
+        zeta=zeta_buf_upd,
+        delta=delta_buf_upd,
+    )
+    predicted = state.compose(
+        flag=1.0,
+        psi=_wrap_pose(psi_pred),
+        P=p_pred,
+        q=q,
+        zbar=zbar,
+        zeta=st["zeta"],
+        delta=st["delta"],
+    )
+    first = state.compose(
+        flag=1.0,
+        psi=_wrap_pose(ca.vertcat(z, ca.SX.zeros(6))),
+        P=ca.diag(p0),
+        q=q0,
+        zbar=ca.SX.zeros(12),
+        zeta=ca.SX.zeros(12 * n),
+        delta=ca.repmat(-q0, n, 1),
+    )
     running = ca.if_else(valid > 0.5, measured, predicted)
     xi_next = ca.if_else(flag > 0.5, running, ca.if_else(valid > 0.5, first, xi))
 
-    psi_next = xi_next[lay["psi"]]
-    q_next = xi_next[lay["q"]] if rectify_state else ca.fabs(xi_next[lay["q"]])
-    q_out = ca.if_else(xi_next[0] > 0.5, q_next, q0)
-    y = ca.vertcat(psi_next, q_out)
+    nxt = state.split(xi_next)
+    q_next = nxt["q"] if rectify_state else ca.fabs(nxt["q"])
+    q_out = ca.if_else(nxt["flag"] > 0.5, q_next, q0)
+    y = OUTPUTS.compose(pose=nxt["psi"][0:6], rate=nxt["psi"][6:12], q_diag=q_out)
     fun = ca.Function("akf", [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"])
-
-    def vec(values: Sequence[float], size: int, what: str) -> tuple[float, ...]:
-        out = tuple(float(v) for v in values)
-        if len(out) != size:
-            raise ValueError(f"akf: {what} needs {size} values, got {len(out)}")
-        return out
-
-    inputs = (
-        Port("z", 6, "", "measured pose [x, y, z, alpha, beta, gamma] (m, rad)"),
-        Port("valid", 1, "", "1 = z is a new measurement, 0 = predict only", (1.0,)),
-    )
-    outputs = (
-        Port("pose", 6, "", "filtered pose (m, rad)"),
-        Port("rate", 6, "", "filtered rate (m/s, rad/s)"),
-        Port("q_diag", 12, "", "diagonal of the process covariance Q the next step uses"),
-    )
-    parameters = (
-        Port("dt", 1, "s", "sampling interval T of A (eq. 3.6)", (float(dt),)),
-        Port("s_diag", 6, "", "measurement covariance S diagonal", vec(s_diag, 6, "s_diag")),
-        Port("q0_diag", 12, "", "initial process covariance Q0 diagonal", vec(q0_diag, 12, "q0")),
-        Port("p0_diag", 12, "", "initial error covariance P0 diagonal", vec(p0_diag, 12, "p0")),
-    )
-    initial = np.zeros(nx)
-    initial[lay["q"]] = vec(q0_diag, 12, "q0_diag")
-    return StepFunction(
-        name="akf",
-        description=(
-            f"adaptive Kalman filter of a 6D pose, window N = {n}, |Q| rule {q_rule!r} "
-            "(thesis eqs. 3.5-3.15)"
-        ),
-        function=fun,
-        inputs=inputs,
-        outputs=outputs,
-        parameters=parameters,
-        initial_state=tuple(float(v) for v in initial),
+    return StepFunction.from_layouts(
+        "akf",
+        f"adaptive Kalman filter of a 6D pose, window N = {n}, |Q| rule {q_rule!r} "
+        "(thesis eqs. 3.5-3.15)",
+        fun,
+        inputs=INPUTS,
+        outputs=OUTPUTS,
+        parameters=PARAMETERS,
+        state=state,
+        values=values,
+        initial={"q": values["q0_diag"]},
     )

@@ -23,8 +23,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from plant_exudyn.mandrel import YMandrel
-from plant_exudyn.rss_geometry import GRAVITY, RigidInertia, RSSGeometry
+from afp_cell.mandrel import YMandrel
+from afp_cell.rss_geometry import GRAVITY, RigidInertia, RSSGeometry
+from afp_cell.rss_statics import stage_payload
 
 
 def _rot_zyx(x: ca.SX) -> ca.SX:
@@ -90,8 +91,6 @@ class ParallelDynamics:
         coulomb: float = 0.0,
         coulomb_eps: float = 1e-2,
     ):
-        from plant_exudyn.parallel_robot import stage_payload
-
         self.geom = geom = geom or RSSGeometry()
         payload = payload or stage_payload(geom, YMandrel())
         q, qd = ca.SX.sym("q", 7), ca.SX.sym("q_d", 7)

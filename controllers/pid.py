@@ -13,47 +13,57 @@ from __future__ import annotations
 
 import casadi as ca
 
-from controllers.spec import StepFunction, parameter_ports
-from cosim.unit import Port
+from controllers.layout import Field, Layout
+from controllers.spec import StepFunction
+
+
+def layouts(n: int) -> tuple[Layout, Layout, Layout, Layout]:
+    """Inputs, outputs, parameters and state of an n-channel PID."""
+    inputs = Layout("pid input", (Field("r", n, "", "reference"), Field("y", n, "", "measurement")))
+    outputs = Layout(
+        "pid output", (Field("u", n, "", "control output"), Field("e", n, "", "error r - y"))
+    )
+    parameters = Layout(
+        "pid parameter",
+        (
+            Field("dt", 1, "s", "sample period", 0.001),
+            Field("kp", n, "", "proportional gain", 1.0),
+            Field("ki", n, "1/s", "integral gain", 0.0),
+            Field("kd", n, "s", "derivative gain", 0.0),
+            Field("u_max", n, "", "output saturation", 1e9),
+        ),
+    )
+    state = Layout(
+        "pid state",
+        (
+            Field("integral", n, "", "integral of e up to t_k"),
+            Field("e_prev", n, "", "error of the previous sample"),
+            Field("started", 1, "", "1 after the first sample"),
+        ),
+    )
+    return inputs, outputs, parameters, state
 
 
 def make_pid(size: int = 6, **overrides: object) -> StepFunction:
     """A `size`-channel PID; overrides replace parameter defaults (kp, ki, kd, u_max, dt)."""
-    defaults: dict[str, object] = {"dt": 0.001, "kp": 1.0, "ki": 0.0, "kd": 0.0, "u_max": 1e9}
-    unknown = set(overrides) - set(defaults)
-    if unknown:
-        raise KeyError(f"unknown PID parameter(s) {sorted(unknown)}; known: {sorted(defaults)}")
-    defaults.update(overrides)
     n = int(size)
-    meta = {
-        "dt": (1, "s", "sample period"),
-        "kp": (n, "", "proportional gain"),
-        "ki": (n, "1/s", "integral gain"),
-        "kd": (n, "s", "derivative gain"),
-        "u_max": (n, "", "output saturation"),
-    }
-    parameters = parameter_ports(meta, defaults)
-    u, xi, p = ca.SX.sym("u", 2 * n), ca.SX.sym("xi", 2 * n + 1), ca.SX.sym("p", 1 + 4 * n)
-    r, y = u[:n], u[n:]
-    integral, e_prev, started = xi[:n], xi[n : 2 * n], xi[2 * n]
-    dt, kp, ki, kd, u_max = (
-        p[0],
-        p[1 : 1 + n],
-        p[1 + n : 1 + 2 * n],
-        p[1 + 2 * n : 1 + 3 * n],
-        p[1 + 3 * n :],
-    )
-    e = r - y
-    e_last = ca.if_else(started > 0.5, e_prev, e)
-    out = ca.fmin(ca.fmax(kp * e + ki * integral + kd * (e - e_last) / dt, -u_max), u_max)
-    xi_next = ca.vertcat(integral + dt * e, e, 1.0)
-    function = ca.Function("pid_step", [u, xi, p], [ca.vertcat(out, e), xi_next])
-    return StepFunction(
-        name="pid" if n == 6 else f"pid{n}",
-        description=f"discrete PID on {n} channels (eq. 5.48 form)",
-        function=function,
-        inputs=(Port("r", n, "", "reference"), Port("y", n, "", "measurement")),
-        outputs=(Port("u", n, "", "control output"), Port("e", n, "", "error r - y")),
+    inputs, outputs, parameters, state = layouts(n)
+    values = parameters.resolve(overrides)
+    u, xi, p = inputs.symbol("u"), state.symbol("xi"), parameters.symbol("p")
+    inp, st, par = inputs.split(u), state.split(xi), parameters.split(p)
+    e = inp["r"] - inp["y"]
+    e_last = ca.if_else(st["started"] > 0.5, st["e_prev"], e)
+    law = par["kp"] * e + par["ki"] * st["integral"] + par["kd"] * (e - e_last) / par["dt"]
+    out = ca.fmin(ca.fmax(law, -par["u_max"]), par["u_max"])
+    xi_next = state.compose(integral=st["integral"] + par["dt"] * e, e_prev=e, started=1.0)
+    function = ca.Function("pid_step", [u, xi, p], [outputs.compose(u=out, e=e), xi_next])
+    return StepFunction.from_layouts(
+        "pid" if n == 6 else f"pid{n}",
+        f"discrete PID on {n} channels (eq. 5.48 form)",
+        function,
+        inputs=inputs,
+        outputs=outputs,
         parameters=parameters,
-        initial_state=(0.0,) * (2 * n + 1),
+        state=state,
+        values=values,
     )

@@ -18,11 +18,13 @@ and tools.
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
-from plant_exudyn.m20ia import M20iAParameters
-from plant_exudyn.poses import euler_zyx_to_matrix
+from afp_cell.m20ia import M20iAParameters
+from afp_cell.poses import euler_zyx_to_matrix
 
 
 def _axis_rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
@@ -69,27 +71,29 @@ class SerialDynamics:
             w_in = r.T @ w
             w = w_in + z * qd[i]
             wd = r.T @ wd + z * qdd[i] + ca.cross(w_in, z * qd[i])
-            m, c, inertia = self._links[i]
-            c, inertia = ca.DM(c), ca.DM(inertia)
+            m, com, tensor = self._links[i]
+            c, inertia = ca.DM(com), ca.DM(tensor)
             a_com = a + ca.cross(wd, c) + ca.cross(w, ca.cross(w, c))
             f_list.append(m * a_com)
             n_list.append(inertia @ wd + ca.cross(w, inertia @ w))
             rot.append(r)
             w_list.append(w)
-        tau = []
-        f_next, n_next = ca.SX.zeros(3), ca.SX.zeros(3)
+        tau: list[Any] = []
+        f_next: Any = ca.SX.zeros(3)
+        n_next: Any = ca.SX.zeros(3)
         for i in reversed(range(6)):
-            m, c, _ = self._links[i]
+            _, com, _ = self._links[i]
             if i < 5:
                 r_next, o_next = rot[i + 1], ca.DM(self._offsets[i + 1])
                 f_child, n_child = r_next @ f_next, r_next @ n_next
             else:
                 o_next, f_child, n_child = ca.DM.zeros(3), ca.SX.zeros(3), ca.SX.zeros(3)
             f = f_child + f_list[i]
-            n = n_list[i] + n_child + ca.cross(ca.DM(c), f_list[i]) + ca.cross(o_next, f_child)
+            n = n_list[i] + n_child + ca.cross(ca.DM(com), f_list[i]) + ca.cross(o_next, f_child)
             tau.insert(0, ca.dot(n, ca.DM(self._axes[i])))
             f_next, n_next = f, n
-        return ca.vertcat(*tau)
+        out: ca.SX = ca.vertcat(*tau)
+        return out
 
     def mass_matrix(self, q: ca.SX) -> ca.SX:
         qdd = ca.SX.sym("qdd_m", 6)

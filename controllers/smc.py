@@ -34,10 +34,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from afp_cell.m20ia import M20iAParameters
+from controllers.layout import Field, Layout
 from controllers.serial_dynamics import SerialDynamics
-from controllers.spec import StepFunction, parameter_ports
-from cosim.unit import Port
-from plant_exudyn.m20ia import M20iAParameters
+from controllers.spec import StepFunction
 
 LAMBDA_S = 100.0
 LAMBDA_I = LAMBDA_S**2 / 4.0
@@ -57,81 +57,77 @@ def error_bound(ks: np.ndarray, zeta: np.ndarray, d_max: np.ndarray) -> np.ndarr
     return 4.0 * np.asarray(d_max) / (np.e * np.asarray(zeta) * np.asarray(ks))
 
 
+INPUTS = Layout(
+    "smc input",
+    (
+        Field("q_d", 6, "rad", "desired joint angles"),
+        Field("qd_d", 6, "rad/s", "desired joint speeds"),
+        Field("qdd_d", 6, "rad/s2", "desired joint accelerations"),
+        Field("q", 6, "rad", "measured joint angles"),
+        Field("qd", 6, "rad/s", "measured joint speeds"),
+    ),
+)
+OUTPUTS = Layout(
+    "smc output",
+    (
+        Field("tau", 6, "N.m", "control torque"),
+        Field("s", 6, "rad/s", "sliding variable (eq. 6.5)"),
+        Field("e", 6, "rad", "position error q_d - q (eq. 6.4)"),
+    ),
+)
+PARAMETERS = Layout(
+    "smc parameter",
+    (
+        Field("dt", 1, "s", "sample period", 0.001),
+        Field("zeta", 6, "1/s", "sliding-surface slope (eq. 6.5)", ZETA),
+        Field("Ks", 6, "N.m.s/rad", "proportional gain on s", None),  # default_gains
+        Field("Ki", 6, "N.m/rad", "integral gain on s", None),
+        Field("Kr", 6, "N.m", "switching gain", None),
+        Field("phi", 6, "rad/s", "boundary-layer width of sat(s/phi)", PHI),
+        Field("switching", 1, "", "0 = sgn (eq. 6.10), 1 = sat(s/phi)", 0.0),
+        Field("nominal_scale", 1, "", "nominal model = scale x plant model (eq. 6.8)", 0.8),
+        Field("tau_max", 6, "N.m", "torque saturation", 1e6),
+    ),
+)
+STATE = Layout("smc state", (Field("integral", 6, "rad", "integral of s up to t_k"),))
+
+
 def make_serial_smc(params: M20iAParameters | None = None, **overrides: object) -> StepFunction:
-    """The SMC step function; `overrides` replace parameter defaults (e.g. Ks=[...], dt=0.002)."""
+    """The SMC step function; `overrides` replace parameter defaults (e.g. Ks=[...], dt=0.002).
+    The default gains follow the overridden `nominal_scale` (module docstring)."""
     params = params or M20iAParameters()
     nominal_scale = float(np.asarray(overrides.get("nominal_scale", 0.8)))
-    gains = default_gains(params, nominal_scale)
-    defaults: dict[str, object] = {
-        "dt": 0.001,
-        "zeta": np.full(6, ZETA),
-        **gains,
-        "phi": np.full(6, PHI),
-        "switching": 0.0,
-        "nominal_scale": nominal_scale,
-        "tau_max": np.full(6, 1e6),
-    }
-    unknown = set(overrides) - set(defaults)
-    if unknown:
-        raise KeyError(f"unknown SMC parameter(s) {sorted(unknown)}; known: {sorted(defaults)}")
-    defaults.update(overrides)
-    parameters = parameter_ports(_PARAMETERS, defaults)
-    inputs = tuple(
-        Port(n, 6, u, d)
-        for n, u, d in (
-            ("q_d", "rad", "desired joint angles"),
-            ("qd_d", "rad/s", "desired joint speeds"),
-            ("qdd_d", "rad/s2", "desired joint accelerations"),
-            ("q", "rad", "measured joint angles"),
-            ("qd", "rad/s", "measured joint speeds"),
-        )
+    values = PARAMETERS.resolve(overrides, default_gains(params, nominal_scale))
+    return StepFunction.from_layouts(
+        "smc",
+        "model-based sliding mode control of the serial robot (eqs. 6.4-6.10)",
+        _build(SerialDynamics(params)),
+        inputs=INPUTS,
+        outputs=OUTPUTS,
+        parameters=PARAMETERS,
+        state=STATE,
+        values=values,
     )
-    outputs = (
-        Port("tau", 6, "N.m", "control torque"),
-        Port("s", 6, "rad/s", "sliding variable (eq. 6.5)"),
-        Port("e", 6, "rad", "position error q_d - q (eq. 6.4)"),
-    )
-    function = _build(SerialDynamics(params))
-    return StepFunction(
-        name="smc",
-        description="model-based sliding mode control of the serial robot (eqs. 6.4-6.10)",
-        function=function,
-        inputs=inputs,
-        outputs=outputs,
-        parameters=parameters,
-        initial_state=(0.0,) * 6,
-    )
-
-
-_PARAMETERS = {
-    "dt": (1, "s", "sample period"),
-    "zeta": (6, "1/s", "sliding-surface slope (eq. 6.5)"),
-    "Ks": (6, "N.m.s/rad", "proportional gain on s"),
-    "Ki": (6, "N.m/rad", "integral gain on s"),
-    "Kr": (6, "N.m", "switching gain"),
-    "phi": (6, "rad/s", "boundary-layer width of sat(s/phi)"),
-    "switching": (1, "", "0 = sgn (eq. 6.10), 1 = sat(s/phi)"),
-    "nominal_scale": (1, "", "nominal model = scale x plant model (eq. 6.8)"),
-    "tau_max": (6, "N.m", "torque saturation"),
-}
 
 
 def _build(model: SerialDynamics) -> ca.Function:
-    u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", 6), ca.SX.sym("p", 39)
-    q_d, qd_d, qdd_d, q, qd = (u[6 * k : 6 * k + 6] for k in range(5))
-    dt, zeta, ks, ki, kr = p[0], p[1:7], p[7:13], p[13:19], p[19:25]
-    phi, switching, scale, tau_max = p[25:31], p[31], p[32], p[33:39]
-    e = q_d - q
-    e_dot = qd_d - qd
-    s = e_dot + zeta * e
-    qd_r = qd_d + zeta * e
-    qdd_r = qdd_d + zeta * e_dot
+    u, xi, p = INPUTS.symbol("u"), STATE.symbol("xi"), PARAMETERS.symbol("p")
+    inp, par = INPUTS.split(u), PARAMETERS.split(p)
+    q, qd = inp["q"], inp["qd"]
+    e = inp["q_d"] - q
+    e_dot = inp["qd_d"] - qd
+    s = e_dot + par["zeta"] * e
+    qd_r = inp["qd_d"] + par["zeta"] * e
+    qdd_r = inp["qdd_d"] + par["zeta"] * e_dot
     m = model.mass_matrix(q)
     c = model.coriolis_matrix(q, qd)
-    tau_n = scale * (m @ qdd_r + c @ qd_r + model.gravity(q) + model.friction_torque(qd))
-    sat = ca.fmin(ca.fmax(s / phi, -1.0), 1.0)
-    sw = ca.if_else(switching > 0.5, sat, ca.sign(s))
-    tau = tau_n + ks * s + ki * xi + kr * sw
-    tau = ca.fmin(ca.fmax(tau, -tau_max), tau_max)
-    y = ca.vertcat(tau, s, e)
-    return ca.Function("smc_step", [u, xi, p], [y, xi + dt * s], ["u", "xi", "p"], ["y", "xi_next"])
+    tau_n = par["nominal_scale"] * (
+        m @ qdd_r + c @ qd_r + model.gravity(q) + model.friction_torque(qd)
+    )
+    sat = ca.fmin(ca.fmax(s / par["phi"], -1.0), 1.0)
+    sw = ca.if_else(par["switching"] > 0.5, sat, ca.sign(s))
+    tau = tau_n + par["Ks"] * s + par["Ki"] * xi + par["Kr"] * sw
+    tau = ca.fmin(ca.fmax(tau, -par["tau_max"]), par["tau_max"])
+    y = OUTPUTS.compose(tau=tau, s=s, e=e)
+    xi_next = STATE.compose(integral=xi + par["dt"] * s)
+    return ca.Function("smc_step", [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"])

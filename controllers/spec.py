@@ -3,8 +3,10 @@
     step(u, xi, p) -> (y, xi_next)
 
 u is the concatenation of `inputs`, y of `outputs`, p of `parameters` (all dense column
-vectors), xi the internal state (`initial_state`). The same object is evaluated in Python by
-the tests and code-generated to C for the FMU (fmus/), so both run the same arithmetic.
+vectors), xi the internal state (`initial_state`, its named parts `state`). The same object is
+evaluated in Python by the tests and code-generated to C for the FMU (fmus/), so both run the
+same arithmetic. Factories declare each vector once as a table (controllers/layout.py) and
+build the StepFunction with `StepFunction.from_layouts`.
 
 Conventions every StepFunction follows:
 - parameters[0] is `dt` (s): the sample period. The law discretizes with it and the FMU wrapper
@@ -22,6 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from controllers.layout import Layout
 from cosim.unit import Port
 
 
@@ -36,6 +39,35 @@ class StepFunction:
     outputs: tuple[Port, ...]
     parameters: tuple[Port, ...]
     initial_state: tuple[float, ...]
+    state: tuple[Port, ...] = ()  # named parts of xi (start = initial values); () = unnamed
+
+    @classmethod
+    def from_layouts(
+        cls,
+        name: str,
+        description: str,
+        function: ca.Function,
+        *,
+        inputs: Layout,
+        outputs: Layout,
+        parameters: Layout,
+        state: Layout,
+        values: Mapping[str, object],
+        initial: Mapping[str, object] | None = None,
+    ) -> StepFunction:
+        """The StepFunction of one table per vector: `values` are the resolved parameter
+        defaults (`parameters.resolve`), `initial` the state's start values (else its table
+        defaults)."""
+        return cls(
+            name=name,
+            description=description,
+            function=function,
+            inputs=inputs.ports(),
+            outputs=outputs.ports(),
+            parameters=parameters.ports(values),
+            initial_state=tuple(float(v) for v in state.pack(initial or {})),
+            state=state.ports(initial),
+        )
 
     def __post_init__(self) -> None:
         f = self.function
@@ -48,6 +80,8 @@ class StepFunction:
         for i, n in enumerate((_total(self.outputs), len(self.initial_state))):
             if f.size1_out(i) != n or f.size2_out(i) != 1 or not f.sparsity_out(i).is_dense():
                 raise ValueError(f"{self.name}: output {i} of step must be dense ({n}x1)")
+        if self.state and _total(self.state) != len(self.initial_state):
+            raise ValueError(f"{self.name}: the named state parts do not cover initial_state")
         if not self.parameters or self.parameters[0].name != "dt":
             raise ValueError(f"{self.name}: parameters[0] must be 'dt' (the sample period)")
 
@@ -90,33 +124,6 @@ def pack(ports: tuple[Port, ...], values: dict[str, np.ndarray | float]) -> np.n
         arr = p.start_value() if v is None else np.broadcast_to(np.asarray(v, float), (p.size,))
         parts.append(np.asarray(arr, dtype=float))
     return np.concatenate(parts) if parts else np.zeros(0)
-
-
-def parameter_ports(
-    meta: Mapping[str, tuple[int, str, str]], defaults: Mapping[str, object]
-) -> tuple[Port, ...]:
-    """Parameter ports in the order of `meta` (name -> (size, unit, description)), each with
-    its default from `defaults` broadcast to its size."""
-    ports = []
-    for name, (size, unit, desc) in meta.items():
-        start = np.broadcast_to(np.asarray(defaults[name], float), (size,))
-        ports.append(Port(name, size, unit, desc, tuple(float(v) for v in start)))
-    return tuple(ports)
-
-
-def slices(sizes: Mapping[str, int]) -> dict[str, slice]:
-    """Consecutive slices of one vector made of named parts of the given sizes, in order
-    (the layout of a state xi or a parameter vector p)."""
-    out, k = {}, 0
-    for name, n in sizes.items():
-        out[name] = slice(k, k + n)
-        k += n
-    return out
-
-
-def split_symbols(v: ca.SX, sizes: Mapping[str, int]) -> dict[str, ca.SX]:
-    """Named parts of a symbolic vector; parts of size 1 as scalars."""
-    return {name: v[s.start] if sizes[name] == 1 else v[s] for name, s in slices(sizes).items()}
 
 
 def unpack(ports: tuple[Port, ...], vector: np.ndarray) -> dict[str, np.ndarray]:

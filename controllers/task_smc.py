@@ -46,14 +46,17 @@ lambda_r = 3 1/s inside the layer: the total linear gain stays well inside the d
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
 
+from afp_cell.mandrel import YMandrel
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_statics import static_crank_torques
+from controllers.layout import Field, Layout
 from controllers.parallel_dynamics import ParallelDynamics
-from controllers.spec import StepFunction, split_symbols
-from cosim.unit import Port
+from controllers.spec import StepFunction
 
 DT = 0.034483  # s, the sensor (and controller) sample period, 29 Hz
 LAMBDA_P = 6.0
@@ -64,12 +67,49 @@ EPS = 0.01
 HOME = (0.0, 0.0, 0.116, 0.0, 0.0, 0.0)
 MODEL_RADIUS = (0.06, 0.06, 0.06, 0.2, 0.2, 0.2)  # m, rad: where the nominal model is used
 
-_INPUTS = (
-    ("pose_d", "", "desired pose X_d [m, rad] (Z-Y-X, eq. 3.3)"),
-    ("pose_d_dot", "", "desired pose rate [m/s, rad/s]"),
-    ("pose_d_ddot", "", "desired pose acceleration [m/s2, rad/s2]"),
-    ("pose", "", "filtered pose X_a (AKF) [m, rad]"),
-    ("rate", "", "filtered pose rate X_a_dot (AKF) [m/s, rad/s]"),
+# Pose inputs start at the home pose (where the nominal model is defined), rates at 0.
+INPUTS = Layout(
+    "task_smc input",
+    (
+        Field("pose_d", 6, "", "desired pose X_d [m, rad] (Z-Y-X, eq. 3.3)", HOME),
+        Field("pose_d_dot", 6, "", "desired pose rate [m/s, rad/s]"),
+        Field("pose_d_ddot", 6, "", "desired pose acceleration [m/s2, rad/s2]"),
+        Field("pose", 6, "", "filtered pose X_a (AKF) [m, rad]", HOME),
+        Field("rate", 6, "", "filtered pose rate X_a_dot (AKF) [m/s, rad/s]"),
+    ),
+)
+OUTPUTS = Layout(
+    "task_smc output",
+    (
+        Field("tau", 6, "N.m", "crank torques J_inv^-T F (to the transformer)"),
+        Field("force", 6, "", "task-space generalized force F (eq. 5.6) [N, N m]"),
+        Field("s", 6, "", "sliding variable (eq. 5.5) [m/s, rad/s]"),
+        Field("e", 6, "", "pose error X_d - X_a (eq. 5.4) [m, rad]"),
+    ),
+)
+# The parameters every task-space SMC shares; gains default from the nominal inertia
+# (`base_defaults`), so they have no table default.
+PARAMETERS = Layout(
+    "task_smc parameter",
+    (
+        Field("dt", 1, "s", "sample period T", DT),
+        Field("gamma", 6, "1/s", "sliding-surface slope (eq. 5.5)", None),
+        Field("Kp", 6, "", "proportional gain on s (eq. 5.8)", None),
+        Field("Ki", 6, "", "integral gain on s (eq. 5.8)", None),
+        Field("Kr", 6, "", "switching gain (eq. 5.9)", None),
+        Field("eps", 6, "", "boundary-layer width of sat(s / eps) (eq. 5.10)", None),
+        Field("nominal_scale", 1, "", "nominal model = scale x true model (eq. 5.7)", 0.8),
+        Field("tau_hold", 6, "N.m", "crank torques applied when the law takes over", 0.0),
+        Field("bumpless", 1, "", "1 = first force J_inv^T tau_hold, 0 = integral from zero "
+              "(thesis)", 0.0),
+    ),
+)
+STATE = Layout(
+    "task_smc state",
+    (
+        Field("started", 1, "", "1 after the first sample"),
+        Field("integral", 6, "", "integral I of s (eq. 5.8)"),
+    ),
 )
 
 
@@ -131,57 +171,22 @@ def sat(z: ca.SX) -> ca.SX:
     return ca.fmin(ca.fmax(z, -1.0), 1.0)
 
 
-def sliding(u: ca.SX, gamma: ca.SX) -> dict[str, ca.SX]:
-    """Errors, sliding variable and reference motion of eqs. 5.4-5.5 from the dense input."""
-    x_d, xd_d, xdd_d, x_a, xd_a = (u[6 * k : 6 * k + 6] for k in range(5))
-    e = x_d - x_a
-    e_dot = xd_d - xd_a
+def sliding(inp: dict[str, ca.SX], gamma: ca.SX) -> dict[str, ca.SX]:
+    """Errors, sliding variable and reference motion of eqs. 5.4-5.5 from the named inputs."""
+    x_a, xd_a = inp["pose"], inp["rate"]
+    e = inp["pose_d"] - x_a
+    e_dot = inp["pose_d_dot"] - xd_a
     s = e_dot + gamma * e
     return {
         "x_a": x_a,
         "xd_a": xd_a,
-        "x_d": x_d,
+        "x_d": inp["pose_d"],
         "e": e,
         "e_dot": e_dot,
         "s": s,
         "xr_dot": s + xd_a,
-        "xr_ddot": xdd_d + gamma * e_dot,
+        "xr_ddot": inp["pose_d_ddot"] + gamma * e_dot,
     }
-
-
-def input_ports() -> tuple[Port, ...]:
-    """Pose inputs start at the home pose (where the nominal model is defined), rates at 0."""
-    return tuple(
-        Port(n, 6, unit, d, HOME if n in ("pose_d", "pose") else (0.0,)) for n, unit, d in _INPUTS
-    )
-
-
-def output_ports() -> tuple[Port, ...]:
-    return (
-        Port("tau", 6, "N.m", "crank torques J_inv^-T F (to the transformer)"),
-        Port("force", 6, "", "task-space generalized force F (eq. 5.6) [N, N m]"),
-        Port("s", 6, "", "sliding variable (eq. 5.5) [m/s, rad/s]"),
-        Port("e", 6, "", "pose error X_d - X_a (eq. 5.4) [m, rad]"),
-    )
-
-
-_META = {
-    "dt": (1, "s", "sample period T"),
-    "gamma": (6, "1/s", "sliding-surface slope (eq. 5.5)"),
-    "Kp": (6, "", "proportional gain on s (eq. 5.8)"),
-    "Ki": (6, "", "integral gain on s (eq. 5.8)"),
-    "Kr": (6, "", "switching gain (eq. 5.9)"),
-    "eps": (6, "", "boundary-layer width of sat(s / eps) (eq. 5.10)"),
-    "nominal_scale": (1, "", "nominal model = scale x true model (eq. 5.7)"),
-    "tau_hold": (6, "N.m", "crank torques applied when the law takes over"),
-    "bumpless": (1, "", "1 = first force J_inv^T tau_hold, 0 = integral from zero (thesis)"),
-}
-N_BASE = sum(size for size, _, _ in _META.values())
-
-
-def split_parameters(p: ca.SX) -> dict[str, ca.SX]:
-    """The named slices of the shared parameter vector (layout of _META)."""
-    return split_symbols(p, {name: size for name, (size, _, _) in _META.items()})
 
 
 def start_force(dyn: ParallelDynamics, x_a: ca.SX, tau_hold: ca.SX) -> ca.SX:
@@ -192,25 +197,19 @@ def start_force(dyn: ParallelDynamics, x_a: ca.SX, tau_hold: ca.SX) -> ca.SX:
     return dyn.task_force(x_a, tau_hold)
 
 
-def parameter_ports(values: dict[str, object], meta: dict | None = None) -> tuple[Port, ...]:
-    meta = meta or _META
-    ports = []
-    for name, (size, unit, desc) in meta.items():
-        start = np.broadcast_to(np.asarray(values[name], float), (size,))
-        ports.append(Port(name, size, unit, desc, tuple(float(v) for v in start)))
-    return tuple(ports)
-
-
 def base_defaults(
-    dyn: ParallelDynamics, overrides: dict[str, object], hold_pose: Sequence[float] | None = None
+    dyn: ParallelDynamics, overrides: Mapping[str, object], hold_pose: Sequence[float] | None
 ) -> dict[str, object]:
-    """Defaults of the parameters every task-space SMC shares, with `nominal_scale` applied."""
-    from controllers.transformer import holding_torque
-
+    """Derived defaults of the shared parameters, with an overridden `nominal_scale` applied;
+    `tau_hold` = the cell's static crank torques at `hold_pose` (what the built-in PID applies
+    to a robot resting there)."""
     scale = float(np.asarray(overrides.get("nominal_scale", 0.8)))
-    hold = np.zeros(6) if hold_pose is None else holding_torque(hold_pose)
+    hold = (
+        np.zeros(6)
+        if hold_pose is None
+        else static_crank_torques(RSSGeometry(), YMandrel(), np.asarray(hold_pose, float))
+    )
     return {
-        "dt": DT,
         **default_gains(dyn, scale),
         "nominal_scale": scale,
         "tau_hold": hold,
@@ -218,43 +217,38 @@ def base_defaults(
     }
 
 
-def check_overrides(name: str, defaults: dict, overrides: dict) -> None:
-    unknown = set(overrides) - set(defaults)
-    if unknown:
-        raise KeyError(f"unknown {name} parameter(s) {sorted(unknown)}; known: {sorted(defaults)}")
-
-
 def make_task_smc(
-    dyn: ParallelDynamics | None = None, hold_pose: Sequence[float] | None = None, **overrides
+    dyn: ParallelDynamics | None = None,
+    hold_pose: Sequence[float] | None = None,
+    **overrides: object,
 ) -> StepFunction:
     """The SMC of eqs. 5.4-5.10 as a StepFunction; `overrides` replace parameter defaults.
 
     `hold_pose` sets the default `tau_hold` to the static crank torques at that pose (what the
     built-in PID applies to a robot resting there; see `start_force`)."""
     dyn = dyn or ParallelDynamics()
-    defaults = base_defaults(dyn, overrides, hold_pose)
-    check_overrides("task_smc", defaults, overrides)
-    defaults.update(overrides)
-    u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", 7), ca.SX.sym("p", N_BASE)
-    par = split_parameters(p)
-    sv = sliding(u, par["gamma"])
+    values = PARAMETERS.resolve(overrides, base_defaults(dyn, overrides, hold_pose))
+    u, xi, p = INPUTS.symbol("u"), STATE.symbol("xi"), PARAMETERS.symbol("p")
+    st, par = STATE.split(xi), PARAMETERS.split(p)
+    sv = sliding(INPUTS.split(u), par["gamma"])
     s, x_a = sv["s"], model_pose(sv["x_a"])
     tau_c = par["nominal_scale"] * nominal_force(dyn, x_a, sv["xd_a"], sv["xr_dot"], sv["xr_ddot"])
     tau_r = par["Kr"] * sat(s / par["eps"])
     u0 = start_force(dyn, x_a, par["tau_hold"]) - tau_c - tau_r
-    started = xi[0] > 0.5
+    started = st["started"] > 0.5
     first = ca.if_else(par["bumpless"] > 0.5, (u0 - par["Kp"] * s) / par["Ki"], par["dt"] * s)
-    integral = ca.if_else(started, xi[1:7] + par["dt"] * s, first)
+    integral = ca.if_else(started, st["integral"] + par["dt"] * s, first)
     force = tau_c + par["Kp"] * s + par["Ki"] * integral + tau_r
-    y = ca.vertcat(dyn.crank_torques(x_a, force), force, s, sv["e"])
-    xi_next = ca.vertcat(1.0, integral)
+    y = OUTPUTS.compose(tau=dyn.crank_torques(x_a, force), force=force, s=s, e=sv["e"])
+    xi_next = STATE.compose(started=1.0, integral=integral)
     fun = ca.Function("task_smc", [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"])
-    return StepFunction(
-        name="task_smc",
-        description="task-space sliding mode control of the 6-RSS robot (eqs. 5.4-5.10)",
-        function=fun,
-        inputs=input_ports(),
-        outputs=output_ports(),
-        parameters=parameter_ports(defaults),
-        initial_state=(0.0,) * 7,
+    return StepFunction.from_layouts(
+        "task_smc",
+        "task-space sliding mode control of the 6-RSS robot (eqs. 5.4-5.10)",
+        fun,
+        inputs=INPUTS,
+        outputs=OUTPUTS,
+        parameters=PARAMETERS,
+        state=STATE,
+        values=values,
     )

@@ -37,16 +37,53 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from controllers.spec import StepFunction, parameter_ports
-from cosim.unit import Port
+from afp_cell import builtin_pid
+from afp_cell.mandrel import YMandrel
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_statics import static_crank_torques
+from controllers.layout import Field, Layout
+from controllers.parallel_dynamics import ParallelDynamics
+from controllers.spec import StepFunction
+
+INPUTS = Layout(
+    "rss_transformer input",
+    (
+        Field("force", 6, "", "task-space force F of the controller [N, N m]"),
+        Field("theta", 6, "rad", "measured crank angles"),
+    ),
+)
+OUTPUTS = Layout(
+    "rss_transformer output",
+    (
+        Field("theta_d", 6, "rad", "desired crank angles for the built-in PID"),
+        Field("tau", 6, "N.m", "external crank torques tau_ex = J_inv^-T F"),
+        Field("pose", 6, "", "forward kinematics of theta [m, rad]"),
+    ),
+)
+PARAMETERS = Layout(
+    "rss_transformer parameter",
+    (
+        Field("dt", 1, "s", "plant (built-in PID) step h", 0.001),
+        Field("kp", 6, "N.m/rad", "built-in PID proportional gains (eq. 5.48)", builtin_pid.KP),
+        Field("ki", 6, "N.m/(rad.s)", "built-in PID integral gains", builtin_pid.KI),
+        Field("kd", 6, "N.m.s/rad", "built-in PID derivative gains", builtin_pid.KD),
+        Field("tau_i0", 6, "N.m", "integral torque the built-in PID starts with (its preload)"),
+        Field("pose0", 6, "", "initial pose guess of the forward kinematics [m, rad]"),
+    ),
+)
+STATE = Layout(
+    "rss_transformer state",
+    (
+        Field("started", 1, "", "1 after the first sample"),
+        Field("integral", 6, "N.m", "the built-in PID's integral torque J"),
+        Field("e_prev", 6, "rad", "crank error of the previous sample"),
+        Field("pose", 6, "", "forward-kinematics pose, warm start of the next sample"),
+    ),
+)
 
 
-def holding_torque(pose0: Sequence[float]) -> np.ndarray:
-    """The plant's PID preload at pose0 (static crank torques of the true model, stage at 0)."""
-    from plant_exudyn.mandrel import YMandrel
-    from plant_exudyn.parallel_robot import static_crank_torques
-    from plant_exudyn.rss_geometry import RSSGeometry
-
+def holding_torque(pose0: Sequence[float] | np.ndarray) -> np.ndarray:
+    """The plant's PID preload at pose0 (static crank torques of the cell, stage at 0)."""
     return static_crank_torques(RSSGeometry(), YMandrel(), np.asarray(pose0, float))
 
 
@@ -55,67 +92,34 @@ def make_transformer(
 ) -> StepFunction:
     """Eq. 5.49 as a StepFunction at the plant step; defaults = the plant's PID gains, and the
     PID preload and FK start at `pose0` (default home)."""
-    from plant_exudyn.parallel_robot import DEFAULT_KD, DEFAULT_KI, DEFAULT_KP
-    from plant_exudyn.rss_geometry import RSSGeometry
-
     pose = RSSGeometry().home_pose() if pose0 is None else np.asarray(pose0, float)
-    defaults: dict[str, object] = {
-        "dt": 0.001,
-        "kp": DEFAULT_KP,
-        "ki": DEFAULT_KI,
-        "kd": DEFAULT_KD,
-        "tau_i0": holding_torque(pose),
-        "pose0": pose,
-    }
-    unknown = set(overrides) - set(defaults)
-    if unknown:
-        raise KeyError(
-            f"unknown transformer parameter(s) {sorted(unknown)}; known: {sorted(defaults)}"
-        )
-    defaults.update(overrides)
-    from controllers.parallel_dynamics import ParallelDynamics
-
+    values = PARAMETERS.resolve(overrides, {"tau_i0": holding_torque(pose), "pose0": pose})
+    # (tau_i0 and pose0 have no table default: they follow `pose0`)
     dyn = ParallelDynamics()
-    u, xi, p = ca.SX.sym("u", 12), ca.SX.sym("xi", 19), ca.SX.sym("p", 31)
-    force, theta = u[0:6], u[6:12]
-    h, kp, ki, kd, tau_i0, pose0 = p[0], p[1:7], p[7:13], p[13:19], p[19:25], p[25:31]
-    started = xi[0] > 0.5
-    x = ca.if_else(started, xi[13:19], pose0)
+    u, xi, p = INPUTS.symbol("u"), STATE.symbol("xi"), PARAMETERS.symbol("p")
+    inp, st, par = INPUTS.split(u), STATE.split(xi), PARAMETERS.split(p)
+    theta, h, kp, ki, kd = inp["theta"], par["dt"], par["kp"], par["ki"], par["kd"]
+    started = st["started"] > 0.5
+    x = ca.if_else(started, st["pose"], par["pose0"])
     for _ in range(int(newton)):
         x = x + ca.solve(dyn.inverse_jacobian(x), theta - dyn.ik(x))
-    tau = dyn.crank_torques(x, force)
-    integral = ca.if_else(started, xi[1:7], tau_i0)
-    e_prev = xi[7:13]
+    tau = dyn.crank_torques(x, inp["force"])
+    integral = ca.if_else(started, st["integral"], par["tau_i0"])
     e_first = (tau - integral) / (kp + ki * h)
-    e_next = (tau - integral + kd * e_prev / h) / (kp + ki * h + kd / h)
+    e_next = (tau - integral + kd * st["e_prev"] / h) / (kp + ki * h + kd / h)
     e = ca.if_else(started, e_next, e_first)
-    y = ca.vertcat(theta + e, tau, x)
-    xi_next = ca.vertcat(1.0, integral + ki * h * e, e, x)
+    y = OUTPUTS.compose(theta_d=theta + e, tau=tau, pose=x)
+    xi_next = STATE.compose(started=1.0, integral=integral + ki * h * e, e_prev=e, pose=x)
     fun = ca.Function(
         "rss_transformer", [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"]
     )
-    meta = {
-        "dt": (1, "s", "plant (built-in PID) step h"),
-        "kp": (6, "N.m/rad", "built-in PID proportional gains (eq. 5.48)"),
-        "ki": (6, "N.m/(rad.s)", "built-in PID integral gains"),
-        "kd": (6, "N.m.s/rad", "built-in PID derivative gains"),
-        "tau_i0": (6, "N.m", "integral torque the built-in PID starts with (its preload)"),
-        "pose0": (6, "", "initial pose guess of the forward kinematics [m, rad]"),
-    }
-    parameters = parameter_ports(meta, defaults)
-    return StepFunction(
-        name="rss_transformer",
-        description="torque-to-position transformer of the 6-RSS robot (eq. 5.49)",
-        function=fun,
-        inputs=(
-            Port("force", 6, "", "task-space force F of the controller [N, N m]"),
-            Port("theta", 6, "rad", "measured crank angles"),
-        ),
-        outputs=(
-            Port("theta_d", 6, "rad", "desired crank angles for the built-in PID"),
-            Port("tau", 6, "N.m", "external crank torques tau_ex = J_inv^-T F"),
-            Port("pose", 6, "", "forward kinematics of theta [m, rad]"),
-        ),
-        parameters=parameters,
-        initial_state=(0.0,) * 19,
+    return StepFunction.from_layouts(
+        "rss_transformer",
+        "torque-to-position transformer of the 6-RSS robot (eq. 5.49)",
+        fun,
+        inputs=INPUTS,
+        outputs=OUTPUTS,
+        parameters=PARAMETERS,
+        state=STATE,
+        values=values,
     )

@@ -37,7 +37,7 @@ readings used instead are the linearised one-step decrease of each Lyapunov term
   0 < eta G < 2. Enforced: eta_n = min(eta, 1 / G_n).
 
 State xi = [flag, u(6), s(6), Du(6), X_a(6), Kp(6), Ki(6), theta(6 n), theta_prev(6 n)]
-(`state_slices`); theta is stored axis after axis. Outputs: task_smc's, then Kp_k, Ki_k, mu_k,
+(`state_layout`); theta is stored axis after axis. Outputs: task_smc's, then Kp_k, Ki_k, mu_k,
 eta_k (the gains and learning rates of the sample; FMI names differ from the parameters').
 The first sample applies the start force (as task_smc), sets Du = 0 and does not learn.
 """
@@ -51,23 +51,35 @@ import casadi as ca
 import numpy as np
 
 from controllers import task_smc as ts
+from controllers.layout import Field, Layout
 from controllers.parallel_dynamics import ParallelDynamics
-from controllers.spec import StepFunction, slices, split_symbols
-from cosim.unit import Port
+from controllers.spec import StepFunction
 
 POSE_SCALE = (0.03, 0.03, 0.03, 0.06, 0.06, 0.06)  # m, rad: the chapter-5 motion amplitude
 
-_TUNING_META = {
-    "mu": (1, "", "identifier learning rate (eq. 5.16), upper limit of mu_n"),
-    "eta": (1, "", "gain learning rate (eq. 5.20), upper limit of eta_n"),
-    "alpha": (1, "", "momentum coefficient (eq. 5.15)"),
-    "gain_min": (1, "", "lower gain limit, times the initial gain"),
-    "gain_max": (1, "", "upper gain limit, times the initial gain"),
-    "pose_scale": (6, "", "pose normalisation P_n of the identifier [m, rad]"),
-    "force_scale": (6, "", "increment normalisation U_n = 2 m_n P_n / T^2 [N, N m]"),
-    "inertia": (6, "", "nominal inertia m_n of the Jacobian scale T^2 / (2 m_n)"),
-}
-META = {**ts._META, **_TUNING_META}
+TUNING = Layout(
+    "tuning parameter",
+    (
+        Field("mu", 1, "", "identifier learning rate (eq. 5.16), upper limit of mu_n", None),
+        Field("eta", 1, "", "gain learning rate (eq. 5.20), upper limit of eta_n", None),
+        Field("alpha", 1, "", "momentum coefficient (eq. 5.15)", None),
+        Field("gain_min", 1, "", "lower gain limit, times the initial gain", 0.25),
+        Field("gain_max", 1, "", "upper gain limit, times the initial gain", 4.0),
+        Field("pose_scale", 6, "", "pose normalisation P_n of the identifier [m, rad]", POSE_SCALE),
+        Field("force_scale", 6, "", "increment normalisation U_n = 2 m_n P_n / T^2 [N, N m]", None),
+        Field("inertia", 6, "", "nominal inertia m_n of the Jacobian scale T^2 / (2 m_n)", None),
+    ),
+)
+PARAMETERS = ts.PARAMETERS + TUNING
+OUTPUTS = ts.OUTPUTS + Layout(
+    "tuned output",
+    (
+        Field("Kp_k", 6, "", "proportional gains Kp(k) of this sample (eq. 5.19)"),
+        Field("Ki_k", 6, "", "integral gains Ki(k) of this sample (eq. 5.19)"),
+        Field("mu_k", 6, "", "identifier learning rate used at this sample (bounded)"),
+        Field("eta_k", 6, "", "gain learning rate used at this sample (bounded)"),
+    ),
+)
 
 
 @dataclass(frozen=True)
@@ -87,23 +99,22 @@ class Identifier:
         return len(self.theta0)
 
 
-def state_slices(n_theta: int) -> dict[str, slice]:
-    """Where each quantity lives in xi (module docstring)."""
-    sizes = {"flag": 1, "u": 6, "s": 6, "du": 6, "x": 6, "Kp": 6, "Ki": 6}
-    return slices(sizes | {"theta": 6 * n_theta, "theta_prev": 6 * n_theta})
-
-
-def output_ports() -> tuple[Port, ...]:
-    return ts.output_ports() + (
-        Port("Kp_k", 6, "", "proportional gains Kp(k) of this sample (eq. 5.19)"),
-        Port("Ki_k", 6, "", "integral gains Ki(k) of this sample (eq. 5.19)"),
-        Port("mu_k", 6, "", "identifier learning rate used at this sample (bounded)"),
-        Port("eta_k", 6, "", "gain learning rate used at this sample (bounded)"),
+def state_layout(n_theta: int) -> Layout:
+    """The state xi (module docstring); theta is stored axis after axis."""
+    return Layout(
+        "tuned state",
+        (
+            Field("flag", 1, "", "1 after the first sample"),
+            Field("u", 6, "", "PI part u(k-1) of the force (incremental form)"),
+            Field("s", 6, "", "sliding variable s(k-1)"),
+            Field("du", 6, "", "increment Du(k-1)"),
+            Field("x", 6, "", "filtered pose X_a(k-1)"),
+            Field("Kp", 6, "", "gains Kp(k-1)"),
+            Field("Ki", 6, "", "gains Ki(k-1)"),
+            Field("theta", 6 * n_theta, "", "identifier parameters theta(k-1)"),
+            Field("theta_prev", 6 * n_theta, "", "identifier parameters theta(k-2) (momentum)"),
+        ),
     )
-
-
-def split(p: ca.SX) -> dict[str, ca.SX]:
-    return split_symbols(p, {name: size for name, (size, _, _) in META.items()})
 
 
 def _learn(ident: Identifier, x: ca.SX, target: ca.SX, theta: ca.SX, prev: ca.SX, par):
@@ -133,11 +144,11 @@ def _tune(kp, ki, j, e, s, s_prev, par, n):
 
 def _defaults(dyn, ident: Identifier, overrides, hold_pose) -> dict[str, object]:
     d = ts.base_defaults(dyn, overrides, hold_pose)
-    m = ts.nominal_inertia(dyn, float(d["nominal_scale"]))
+    m = ts.nominal_inertia(dyn, float(np.asarray(d["nominal_scale"])))
     scale = np.asarray(overrides.get("pose_scale", POSE_SCALE), float)
-    dt = float(np.asarray(overrides.get("dt", d["dt"])))
-    d |= {"mu": ident.mu, "eta": ident.eta, "alpha": ident.alpha, "gain_min": 0.25}
-    d |= {"gain_max": 4.0, "pose_scale": scale, "inertia": m, "force_scale": 2 * m * scale / dt**2}
+    dt = float(np.asarray(overrides.get("dt", ts.DT)))
+    d |= {"mu": ident.mu, "eta": ident.eta, "alpha": ident.alpha}
+    d |= {"pose_scale": scale, "inertia": m, "force_scale": 2 * m * scale / dt**2}
     return d
 
 
@@ -151,15 +162,13 @@ def make_tuned_smc(
 ) -> StepFunction:
     """The auto-tuned task SMC with identifier `ident`; `overrides` replace parameter defaults."""
     dyn = dyn or ParallelDynamics()
-    defaults = _defaults(dyn, ident, overrides, hold_pose)
-    ts.check_overrides(name, defaults, overrides)
-    defaults.update(overrides)
+    parameters = PARAMETERS.named(f"{name} parameter")
+    values = parameters.resolve(overrides, _defaults(dyn, ident, overrides, hold_pose))
     nt = ident.n_theta
-    sl = state_slices(nt)
-    n_p = sum(size for size, _, _ in META.values())
-    u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", sl["theta_prev"].stop), ca.SX.sym("p", n_p)
-    par = split(p)
-    sv = ts.sliding(u, par["gamma"])
+    state = state_layout(nt)
+    u, xi, p = ts.INPUTS.symbol("u"), state.symbol("xi"), parameters.symbol("p")
+    par, st = parameters.split(p), state.split(xi)
+    sv = ts.sliding(ts.INPUTS.split(u), par["gamma"])
     s, e, x_a = sv["s"], sv["e"], ts.model_pose(sv["x_a"])
     tau_c = par["nominal_scale"] * ts.nominal_force(
         dyn, x_a, sv["xd_a"], sv["xr_dot"], sv["xr_ddot"]
@@ -167,40 +176,59 @@ def make_tuned_smc(
     tau_r = par["Kr"] * ts.sat(s / par["eps"])
     u0 = ts.start_force(dyn, x_a, par["tau_hold"]) - tau_c - tau_r
     u_first = ca.if_else(par["bumpless"] > 0.5, u0, par["Kp"] * s + par["Ki"] * (par["dt"] * s))
-    started = xi[0] > 0.5
-    s_prev, x_prev = xi[sl["s"]], xi[sl["x"]]
+    started = st["flag"] > 0.5
+    s_prev, x_prev = st["s"], st["x"]
     pose_n = (sv["x_a"] - ca.DM(ts.HOME)) / par["pose_scale"]
     prev_n = (x_prev - ca.DM(ts.HOME)) / par["pose_scale"]
-    du_n = xi[sl["du"]] / par["force_scale"]
-    theta, theta_prev = xi[sl["theta"]], xi[sl["theta_prev"]]
-    new_theta, kp, ki, mus, etas = [], [], [], [], []
+    du_n = st["du"] / par["force_scale"]
+    theta, theta_prev = st["theta"], st["theta_prev"]
+    new_theta, kps, kis, mus, etas = [], [], [], [], []
     for n in range(6):
         blk = slice(n * nt, (n + 1) * nt)
         x_in = ca.vertcat(du_n[n], prev_n[n])
         th, mu, j = _learn(ident, x_in, pose_n[n], theta[blk], theta_prev[blk], par)
-        k_p, k_i, eta = _tune(xi[sl["Kp"]][n], xi[sl["Ki"]][n], j, e[n], s[n], s_prev[n], par, n)
+        k_p, k_i, eta = _tune(st["Kp"][n], st["Ki"][n], j, e[n], s[n], s_prev[n], par, n)
         new_theta.append(ca.if_else(started, th, theta[blk]))
-        kp.append(ca.if_else(started, k_p, par["Kp"][n]))
-        ki.append(ca.if_else(started, k_i, par["Ki"][n]))
+        kps.append(ca.if_else(started, k_p, par["Kp"][n]))
+        kis.append(ca.if_else(started, k_i, par["Ki"][n]))
         mus.append(ca.if_else(started, mu, par["mu"]))
         etas.append(ca.if_else(started, eta, par["eta"]))
-    kp, ki = ca.vertcat(*kp), ca.vertcat(*ki)
+    kp, ki = ca.vertcat(*kps), ca.vertcat(*kis)
     du = kp * (s - s_prev) + ki * (par["dt"] * s)
-    u_k = ca.if_else(started, xi[sl["u"]] + du, u_first)
+    u_k = ca.if_else(started, st["u"] + du, u_first)
     force = tau_c + u_k + tau_r
-    y = ca.vertcat(dyn.crank_torques(x_a, force), force, s, e, kp, ki, *mus, *etas)
-    du_k = ca.if_else(started, du, ca.DM.zeros(6))
-    xi_next = ca.vertcat(1.0, u_k, s, du_k, sv["x_a"], kp, ki, *new_theta, theta)
+    y = OUTPUTS.compose(
+        tau=dyn.crank_torques(x_a, force),
+        force=force,
+        s=s,
+        e=e,
+        Kp_k=kp,
+        Ki_k=ki,
+        mu_k=ca.vertcat(*mus),
+        eta_k=ca.vertcat(*etas),
+    )
+    xi_next = state.compose(
+        flag=1.0,
+        u=u_k,
+        s=s,
+        du=ca.if_else(started, du, ca.DM.zeros(6)),
+        x=sv["x_a"],
+        Kp=kp,
+        Ki=ki,
+        theta=ca.vertcat(*new_theta),
+        theta_prev=theta,
+    )
     fun = ca.Function(name, [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"])
-    xi0 = np.zeros(sl["theta_prev"].stop)
-    xi0[sl["Kp"]], xi0[sl["Ki"]] = defaults["Kp"], defaults["Ki"]
-    xi0[sl["theta"]] = xi0[sl["theta_prev"]] = np.tile(ident.theta0, 6)
-    return StepFunction(
-        name=name,
-        description=description,
-        function=fun,
-        inputs=ts.input_ports(),
-        outputs=output_ports(),
-        parameters=ts.parameter_ports(defaults, META),
-        initial_state=tuple(float(v) for v in xi0),
+    theta0 = np.tile(ident.theta0, 6)
+    initial = {"Kp": values["Kp"], "Ki": values["Ki"], "theta": theta0, "theta_prev": theta0}
+    return StepFunction.from_layouts(
+        name,
+        description,
+        fun,
+        inputs=ts.INPUTS,
+        outputs=OUTPUTS,
+        parameters=parameters,
+        state=state,
+        values=values,
+        initial=initial,
     )

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from afp_cell.poses import pose_to_transform
 from plant_exudyn.photogrammetry import CameraConfig, DualCamera
-from plant_exudyn.poses import pose_to_transform
 from plant_exudyn.reflectors import COLLINEAR_TOL, ReflectorTarget, fit_rigid_batch, line_spread
 
 

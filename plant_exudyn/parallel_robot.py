@@ -18,12 +18,14 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
+from afp_cell import builtin_pid as pid_gains
+from afp_cell.mandrel import YMandrel, check_fit
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_kinematics import check_crank_range
+from afp_cell.rss_statics import static_crank_torques
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.lockstep import EXPLICIT_SOLVERS, LockstepConfig, LockstepSolver
-from plant_exudyn.mandrel import YMandrel, check_fit
-from plant_exudyn.rss_geometry import RSSGeometry
-from plant_exudyn.rss_kinematics import check_crank_range
 from plant_exudyn.rss_rigid_model import RigidBodyModel, build_rigid_model
 from plant_exudyn.rss_tree_model import (
     CRANKS,
@@ -34,7 +36,6 @@ from plant_exudyn.rss_tree_model import (
     TreeModel,
     build_tree_model,
     initial_coordinates,
-    stage_payload,
 )
 
 __all__ = [
@@ -48,8 +49,6 @@ __all__ = [
     "ParallelRobotUnit",
     "build_model",
     "initial_coordinates",
-    "stage_payload",
-    "static_crank_torques",
 ]
 
 ParallelRobotModel = TreeModel | RigidBodyModel
@@ -117,26 +116,6 @@ class JointPid:
     def set_state(self, state: tuple[np.ndarray, np.ndarray | None]) -> None:
         self.integral = state[0].copy()
         self.previous = None if state[1] is None else state[1].copy()
-
-
-def static_crank_torques(
-    geom: RSSGeometry, mandrel: YMandrel, pose: np.ndarray, stage: float = 0.0
-) -> np.ndarray:
-    """Crank torques holding the robot at rest at `pose` (J_inv^-T G, via the task-space model)."""
-    from controllers.parallel_dynamics import ParallelDynamics, numeric
-
-    dyn = ParallelDynamics(geom, stage_payload(geom, mandrel))
-    _, _, grav, _, _ = dyn.task_terms(pose, np.zeros(6), stage, 0.0)
-    return numeric(dyn.crank_torques, pose, grav)
-
-
-# Estimates (the gains identified in the thesis' ref. [119] are not public), chosen for the
-# crank-space inertia of this model (eigenvalues 0.027..0.54 kg m^2 at home): damped, with
-# kd dt / J_min < 1 at dt = 1 ms. (400 / 4000 / 4 was unstable on the slow mode.)
-DEFAULT_KP = (2000.0,) * 6  # N m/rad
-DEFAULT_KI = (10000.0,) * 6  # N m/(rad s)
-DEFAULT_KD = (20.0,) * 6  # N m s/rad
-DEFAULT_STAGE_GAINS = (20.0, 100.0, 0.4)  # kp, ki, kd of the stage servo (estimates)
 
 
 class ParallelRobotUnit(Unit):
@@ -218,10 +197,10 @@ class ParallelRobotUnit(Unit):
             parameters=(
                 Port("pose0", 6, "", "initial platform pose [m, rad]", home),
                 Port("stage0", 1, "rad", "initial stage angle"),
-                Port("kp", 6, "N.m/rad", "joint PID proportional gains", DEFAULT_KP),
-                Port("ki", 6, "N.m/(rad.s)", "joint PID integral gains", DEFAULT_KI),
-                Port("kd", 6, "N.m.s/rad", "joint PID derivative gains", DEFAULT_KD),
-                Port("stage_gains", 3, "", "stage PID kp, ki, kd", DEFAULT_STAGE_GAINS),
+                Port("kp", 6, "N.m/rad", "joint PID proportional gains", pid_gains.KP),
+                Port("ki", 6, "N.m/(rad.s)", "joint PID integral gains", pid_gains.KI),
+                Port("kd", 6, "N.m.s/rad", "joint PID derivative gains", pid_gains.KD),
+                Port("stage_gains", 3, "", "stage PID kp, ki, kd", pid_gains.STAGE_GAINS),
             ),
             feedthrough=False,
             kind="parallel_robot",
@@ -289,11 +268,13 @@ class ParallelRobotUnit(Unit):
         else:
             f[CRANKS] = self.command
         f[STAGE] = self.stage_pid.torque(self.stage_command - q[STAGE : STAGE + 1], step, commit)[0]
+        assert self.model is not None, "set up before stepping"
         self.model.set_joint_forces(f)
 
     def _compute_outputs(self) -> dict[str, np.ndarray]:
         """All outputs at the current state, read from Exudyn once per step (fresh arrays);
         ReachError if a crank left its range."""
+        assert self.model is not None, "set up before reading"
         q, qd, mandrel = self.model.read()
         check_crank_range(q[CRANKS])
         self._q = q
@@ -327,6 +308,7 @@ class ParallelRobotUnit(Unit):
         self.stage_pid.set_state(stage_pid)
         self.command, self.stage_command = command.copy(), stage_command.copy()
         self.time_s = time_s
+        assert self.model is not None, "set up before restoring"
         self.model.stage_reference = stage  # the unwrap reference of the rigid layout
         self._outputs = self._compute_outputs()
 

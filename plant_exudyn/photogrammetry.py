@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plant_exudyn.poses import rot_y
+from afp_cell.poses import rot_y
 
 
 @dataclass(frozen=True)

@@ -92,12 +92,12 @@ def fit_rigid_batch(model: np.ndarray, measured: np.ndarray, counts: Sequence[in
     all points of the set). The sign correction d = det(V U^T) keeps R a proper rotation when
     noise or a planar set would otherwise make the SVD solution a reflection.
     """
-    counts = np.asarray(counts)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    mc = np.add.reduceat(model, starts, axis=0) / counts[:, None]  # (k, 3) centroids
-    sc = np.add.reduceat(measured, starts, axis=0) / counts[:, None]
-    dm = model - np.repeat(mc, counts, axis=0)
-    ds = measured - np.repeat(sc, counts, axis=0)
+    n = np.asarray(counts)
+    starts = np.concatenate([[0], np.cumsum(n)[:-1]])
+    mc = np.add.reduceat(model, starts, axis=0) / n[:, None]  # (k, 3) centroids
+    sc = np.add.reduceat(measured, starts, axis=0) / n[:, None]
+    dm = model - np.repeat(mc, n, axis=0)
+    ds = measured - np.repeat(sc, n, axis=0)
     cross = np.add.reduceat(dm[:, :, None] * ds[:, None, :], starts, axis=0)  # (k, 3, 3)
     u, _, vt = np.linalg.svd(cross)
     v, u_t = vt.swapaxes(1, 2), u.swapaxes(1, 2)
@@ -142,4 +142,4 @@ def default_target(name: str) -> ReflectorTarget:
             f"no default reflector layout for target {name!r} (known: serial_ee, platform, "
             "base); give its points explicitly"
         )
-    return ReflectorTarget(name, tuple(tuple(float(c) for c in p) for p in pts))
+    return ReflectorTarget(name, tuple((float(p[0]), float(p[1]), float(p[2])) for p in pts))

@@ -25,10 +25,11 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from plant_exudyn.mandrel import YMandrel
-from plant_exudyn.poses import euler_zyx_to_matrix, rot_z
-from plant_exudyn.rss_geometry import GRAVITY, RSSGeometry
-from plant_exudyn.rss_kinematics import angular_velocity_map, crank_tips, platform_points
+from afp_cell.mandrel import YMandrel
+from afp_cell.poses import euler_zyx_to_matrix, rot_z
+from afp_cell.rss_geometry import GRAVITY, RSSGeometry
+from afp_cell.rss_kinematics import angular_velocity_map, crank_tips, platform_points
+from afp_cell.rss_statics import stage_payload
 from plant_exudyn.rss_tree_model import (
     CRANKS,
     N_COORDS,
@@ -36,7 +37,6 @@ from plant_exudyn.rss_tree_model import (
     STAGE,
     crank_links,
     initial_coordinates,
-    stage_payload,
     tree_object,
 )
 
@@ -86,8 +86,8 @@ def matrix_to_ep(r: np.ndarray) -> np.ndarray:
         v[j] = (r[j, i] + r[i, j]) / (4 * v[i])
         v[m] = (r[m, i] + r[i, m]) / (4 * v[i])
         e = [(r[m, j] - r[j, m]) / (4 * v[i]), *v]
-    e = np.asarray(e)
-    return e if e[0] >= 0.0 else -e
+    out = np.asarray(e)
+    return out if out[0] >= 0.0 else -out
 
 
 def euler_accelerations(pose: np.ndarray, rates: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -124,7 +124,7 @@ class RigidBodyModel:
         times cheaper than numpy calls (np.cross alone costs ~25 us)."""
         data = self.mbs.systemData
         c = (data.GetODE2Coordinates() + _REFERENCE).tolist()
-        v = data.GetODE2Coordinates_t().tolist()
+        v = data.GetODE2Coordinates_t().tolist()  # type: ignore[attr-defined]  # an ndarray
         rp = _ep_matrix(*c[9:13])
         rs = _ep_matrix(*c[16:20])
         wp = _ep_omega(c[9:13], v[9:13])
@@ -192,7 +192,7 @@ class RigidBodyModel:
         data = self.mbs.systemData
         for cfg in (exu.ConfigurationType.Current, exu.ConfigurationType.Initial):
             data.SetODE2Coordinates(c - _REFERENCE, cfg)
-            data.SetODE2Coordinates_t(v, cfg)
+            data.SetODE2Coordinates_t(np.asarray(v).tolist(), cfg)
         self.stage_reference = float(q[STAGE])
 
     def rod_lengths(self) -> np.ndarray:

@@ -23,15 +23,16 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from plant_exudyn.mandrel import YMandrel, combine_inertias
-from plant_exudyn.poses import euler_zyx_to_matrix, matrix_to_euler_zyx, rot_z
-from plant_exudyn.rss_geometry import GRAVITY, RigidInertia, RSSGeometry
-from plant_exudyn.rss_kinematics import (
+from afp_cell.mandrel import YMandrel
+from afp_cell.poses import euler_zyx_to_matrix, matrix_to_euler_zyx, rot_z
+from afp_cell.rss_geometry import GRAVITY, RigidInertia, RSSGeometry
+from afp_cell.rss_kinematics import (
     crank_tips,
     inverse_jacobian,
     inverse_kinematics,
     platform_points,
 )
+from afp_cell.rss_statics import stage_payload
 
 N_COORDS = 13
 CRANKS = slice(0, 6)
@@ -80,18 +81,13 @@ class TreeModel:
     def set_state(self, q: np.ndarray, q_dot: np.ndarray) -> None:
         data = self.mbs.systemData
         for cfg in (exu.ConfigurationType.Current, exu.ConfigurationType.Initial):
-            data.SetODE2Coordinates(q, cfg)
-            data.SetODE2Coordinates_t(q_dot, cfg)
+            data.SetODE2Coordinates(np.asarray(q).tolist(), cfg)
+            data.SetODE2Coordinates_t(np.asarray(q_dot).tolist(), cfg)
 
     def rod_lengths(self) -> np.ndarray:
         q, _ = self.coordinates()
         diff = platform_points(self.geometry, q[POSE]) - crank_tips(self.geometry, q[CRANKS])
         return np.linalg.norm(diff, axis=1)
-
-
-def stage_payload(geom: RSSGeometry, mandrel: YMandrel) -> RigidInertia:
-    """Stage table + chuck + mandrel as one rigid body in the stage table frame."""
-    return combine_inertias([geom.stage_rotor, mandrel.inertia()])
 
 
 def initial_coordinates(

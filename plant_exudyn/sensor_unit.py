@@ -5,7 +5,7 @@ computer than the plants. The scenario sets its period (34.483 ms = 29 Hz); each
 takes one frame from the inputs at t (feedthrough).
 
 Ports, for every target T of `targets`:
-    inputs   T_true[6]    true world pose [x, y, z, alpha, beta, gamma] (poses.py, eq. 3.3)
+    inputs   T_true[6]    true world pose [x, y, z, alpha, beta, gamma] (afp_cell/poses.py, eq. 3.3)
              T_hidden[n]  occlusion hook: reflector i is hidden when element i > 0.5
     outputs  T_pose[6]    measured pose in `report_frame` ('sensor' = F_s, or 'world')
              T_valid[1]   1 if this frame measured T, 0 if not (then T_pose holds the last
@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from afp_cell.poses import transform_to_pose
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.ctrack import CTrackSensor, Frame, SensorPlacement, WorkingVolume
 from plant_exudyn.photogrammetry import CameraConfig
-from plant_exudyn.poses import transform_to_pose
 from plant_exudyn.reflectors import ReflectorTarget, default_target
 
 REPORT_FRAMES = ("sensor", "world")
@@ -163,16 +163,18 @@ class PhotogrammetryUnit(Unit):
         frames = self.sensor.measure(true, self.rng, self.pixel_noise, hidden)
         out = self._outputs
         for t, fr in frames.items():
-            out[f"{t}_truth"] = self._report(fr.true_transform)
+            if fr.true_transform is not None:
+                out[f"{t}_truth"] = self._report(fr.true_transform)
             out[f"{t}_valid"] = np.array([float(fr.valid)])
             out[f"{t}_used"] = np.array([float(fr.n_used)])
-            if fr.valid:
+            if fr.valid and fr.transform is not None:
                 out[f"{t}_pose"] = self._report(fr.transform)
+        base = frames[self.base] if self.base is not None else None
         for t in self.others:
-            ok = frames[t].valid and frames[self.base].valid
+            ok = base is not None and frames[t].valid and base.valid
             out[f"{t}_rel_valid"] = np.array([float(ok)])
-            if ok:
-                out[f"{t}_rel"] = _relative(frames[self.base], frames[t])
+            if ok and base is not None:
+                out[f"{t}_rel"] = _relative(base, frames[t])
 
     def _report(self, sensor_from_body: np.ndarray) -> np.ndarray:
         if self.report_frame == "world":

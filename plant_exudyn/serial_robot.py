@@ -28,11 +28,11 @@ import exudyn.itemInterface as eii
 import numpy as np
 from exudyn.robotics import Robot, RobotBase, RobotLink, RobotTool
 
+from afp_cell.m20ia import M20iAParameters
+from afp_cell.poses import matrix_to_euler_zyx, pose_to_transform, rot_x, rot_z
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.lockstep import LockstepConfig, LockstepSolver
-from plant_exudyn.m20ia import M20iAParameters
-from plant_exudyn.poses import matrix_to_euler_zyx, pose_to_transform, rot_x, rot_z
 
 _AXIS_NAMES = ("x", "y", "z")
 
@@ -132,11 +132,13 @@ def build_serial_robot(
         parent_flip = flip
     fc = np.asarray(params.coulomb, float)
     eps = float(params.coulomb_eps)
-    user = 0
+    user: Any = 0
     if np.any(fc != 0.0):
 
-        def user(mbs_, t, item, q, q_t):  # noqa: ARG001 - Exudyn's signature
+        def friction(mbs_, t, item, q, q_t):  # noqa: ARG001 - Exudyn's signature
             return -fc * np.tanh(np.asarray(q_t) / eps)
+
+        user = friction
 
     handles = robot.CreateKinematicTree(mbs, forceUserFunction=user)
     node, tree = handles["nodeGeneric"], handles["objectKinematicTree"]
@@ -186,7 +188,8 @@ class SerialRobotUnit(Unit):
 
     Inputs: tau[6] control torque, tau_d[6] disturbance (eq. 6.1 integrates tau - tau_d).
     Outputs: q, qd, ee_pose (F_es) and roller_pose (F_r) as [x, y, z, alpha, beta, gamma]
-    (poses.py), limit_violation[1] = 1 while a joint is outside its position limits or speed.
+    (afp_cell/poses.py), limit_violation[1] = 1 while a joint is outside its position limits or
+    speed.
     Parameters: q0, qd0, mass_scale (all masses/inertias/friction), head_mass, viscous, coulomb.
     Structural options (constructor): solver, substeps, params (an M20iAParameters).
     Lifecycle as in cosim.unit: the Exudyn system is built in setup(), the solver initialised

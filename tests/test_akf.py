@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from akf_reference import AkfReference, myers_tapley
 
+from afp_cell.poses import pose_to_transform, transform_to_pose, wrap_angle
 from controllers.akf import DT, Q0_DIAG, S_DIAG, make_akf
 from controllers.spec import pack
 from plant_exudyn.ctrack import CTrackSensor
-from plant_exudyn.poses import pose_to_transform, transform_to_pose, wrap_angle
 from plant_exudyn.reflectors import default_target
 
 T_CHANGE = 8.0  # s, the moment the motion speeds up

@@ -7,11 +7,11 @@ import exudyn as exu
 import numpy as np
 import pytest
 
+from afp_cell.m20ia import M20iAParameters
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_kinematics import crank_tips, inverse_kinematics, platform_points
 from plant_exudyn.lockstep import LockstepConfig, LockstepError, LockstepSolver
-from plant_exudyn.m20ia import M20iAParameters
 from plant_exudyn.parallel_robot import ParallelRobotUnit
-from plant_exudyn.rss_geometry import RSSGeometry
-from plant_exudyn.rss_kinematics import crank_tips, inverse_kinematics, platform_points
 from plant_exudyn.serial_robot import build_serial_robot
 
 GEOM = RSSGeometry()

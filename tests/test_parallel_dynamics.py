@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from afp_cell.mandrel import YMandrel
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_kinematics import inverse_jacobian, inverse_kinematics
+from afp_cell.rss_statics import static_crank_torques
 from controllers.parallel_dynamics import ParallelDynamics, numeric
 from plant_exudyn.lockstep import LockstepConfig, LockstepSolver
 from plant_exudyn.parallel_robot import CRANKS, STAGE, build_model, initial_coordinates
-from plant_exudyn.rss_geometry import RSSGeometry
-from plant_exudyn.rss_kinematics import inverse_jacobian, inverse_kinematics
 
 GEOM = RSSGeometry()
 DYN = ParallelDynamics(GEOM)
@@ -65,6 +67,21 @@ def test_static_crank_torques_hold_the_plant_at_rest():
     _, _, grav, _, _ = DYN.task_terms(pose, np.zeros(6), 0.0, 0.0)
     tau = numeric(DYN.crank_torques, pose, grav)
     acc = exudyn_accelerations(np.concatenate([pose, [0.0]]), np.zeros(7), tau)
+    assert np.max(np.abs(acc)) < 1e-8
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cell_statics_agree_with_the_casadi_model_and_hold_the_plant(seed):
+    """Two independent models of the holding torques: the closed form of afp_cell (virtual work
+    in NumPy, what the plant preloads its PID with) and J_inv^-T G of the CasADi model."""
+    rng = np.random.default_rng(seed)
+    pose = GEOM.home_pose() + rng.uniform(-1, 1, 6) * np.array([0.02, 0.02, 0.02, 0.1, 0.1, 0.1])
+    stage = float(rng.uniform(-1.0, 1.0))
+    cell = static_crank_torques(GEOM, YMandrel(), pose, stage)
+    _, _, grav, _, _ = DYN.task_terms(pose, np.zeros(6), stage, 0.0)
+    model = numeric(DYN.crank_torques, pose, grav)
+    np.testing.assert_allclose(cell, model, rtol=1e-10, atol=1e-12)
+    acc = exudyn_accelerations(np.concatenate([pose, [stage]]), np.zeros(7), cell)
     assert np.max(np.abs(acc)) < 1e-8
 
 

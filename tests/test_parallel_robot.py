@@ -8,20 +8,20 @@ import exudyn as exu
 import numpy as np
 import pytest
 
-from controllers.parallel_dynamics import ParallelDynamics
-from plant_exudyn.parallel_robot import (
-    LAYOUTS,
-    ParallelRobotUnit,
-    build_model,
-    static_crank_torques,
-)
-from plant_exudyn.rss_geometry import RSSGeometry
-from plant_exudyn.rss_kinematics import (
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_kinematics import (
     ReachError,
     crank_tips,
     forward_kinematics,
     inverse_kinematics,
     platform_points,
+)
+from afp_cell.rss_statics import static_crank_torques
+from controllers.parallel_dynamics import ParallelDynamics
+from plant_exudyn.parallel_robot import (
+    LAYOUTS,
+    ParallelRobotUnit,
+    build_model,
 )
 
 GEOM = RSSGeometry()

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from afp_cell.poses import pose_to_transform, transform_to_pose, wrap_angle
 from plant_exudyn.ctrack import CTrackSensor, SensorPlacement
 from plant_exudyn.photogrammetry import CameraConfig
-from plant_exudyn.poses import pose_to_transform, transform_to_pose, wrap_angle
 from plant_exudyn.reflectors import (
     COLLINEAR_TOL,
     ReflectorTarget,

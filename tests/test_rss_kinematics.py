@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plant_exudyn import rss_kinematics as kin
-from plant_exudyn.mandrel import FitEnvelope, MandrelFitError, YMandrel, check_fit
-from plant_exudyn.rss_geometry import CRANK_LIMIT, RSSGeometry
+from afp_cell import rss_kinematics as kin
+from afp_cell.mandrel import FitEnvelope, MandrelFitError, YMandrel, check_fit
+from afp_cell.rss_geometry import CRANK_LIMIT, RSSGeometry
 
 GEOM = RSSGeometry()
 SPAN = np.array([0.02, 0.02, 0.03, 0.1, 0.1, 0.1])
@@ -61,7 +61,7 @@ def test_task_jacobian_maps_crank_rates_to_pose_rates():
 
 
 def test_angular_velocity_map_matches_rotation_derivative():
-    from plant_exudyn.poses import euler_zyx_to_matrix
+    from afp_cell.poses import euler_zyx_to_matrix
 
     pose, rate, h = random_poses(1, seed=4)[0], np.array([0, 0, 0, 0.3, -0.2, 0.5]), 1e-6
     r0 = euler_zyx_to_matrix(*pose[3:])

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from afp_cell.poses import transform_to_pose
 from cosim.recording import read_csv
 from cosim.run import run_plan
 from cosim.scenario.apply import plan_scenario
 from plant_exudyn.ctrack import CTrackSensor
-from plant_exudyn.poses import transform_to_pose
 from plant_exudyn.reflectors import default_target
 
 SCENARIO = Path(__file__).parent.parent / "scenarios" / "sensor_akf.yaml"

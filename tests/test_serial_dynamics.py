@@ -7,8 +7,8 @@ import exudyn as exu
 import numpy as np
 import pytest
 
+from afp_cell.m20ia import M20iAParameters
 from controllers.serial_dynamics import SerialDynamics
-from plant_exudyn.m20ia import M20iAParameters
 from plant_exudyn.serial_robot import build_serial_robot
 
 # A tilted, shifted base exercises the base-rotation folding of the plant builder.

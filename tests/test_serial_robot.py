@@ -6,10 +6,10 @@ import exudyn as exu
 import numpy as np
 import pytest
 
+from afp_cell.m20ia import M20iAParameters
+from afp_cell.poses import transform_to_pose
 from controllers.serial_dynamics import SerialDynamics
 from plant_exudyn.lockstep import LockstepSolver
-from plant_exudyn.m20ia import M20iAParameters
-from plant_exudyn.poses import transform_to_pose
 from plant_exudyn.serial_robot import SerialRobotUnit, build_serial_robot
 
 MS = 1_000_000

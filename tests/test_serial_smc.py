@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from afp_cell.m20ia import M20iAParameters
 from controllers.serial_dynamics import SerialDynamics
 from controllers.smc import error_bound
 from cosim.recording import read_csv
 from cosim.run import run_plan
 from cosim.scenario.apply import plan_scenario
 from cosim.time import parse_duration
-from plant_exudyn.m20ia import M20iAParameters
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 

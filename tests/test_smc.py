@@ -10,10 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from afp_cell.m20ia import M20iAParameters
+from controllers.layout import LayoutError
 from controllers.serial_dynamics import SerialDynamics
 from controllers.smc import error_bound, make_serial_smc
 from controllers.spec import unpack
-from plant_exudyn.m20ia import M20iAParameters
 from plant_exudyn.serial_robot import SerialRobotUnit
 
 AMPLITUDE = np.array([0.5, 0.3, 0.3, 0.8, 0.6, 0.8])  # rad
@@ -109,5 +110,8 @@ def test_step_function_layout():
     assert [p.name for p in smc.inputs] == ["q_d", "qd_d", "qdd_d", "q", "qd"]
     assert [p.name for p in smc.outputs] == ["tau", "s", "e"]
     assert smc.parameters[0].name == "dt" and smc.n_x == 6
-    with pytest.raises(KeyError, match="unknown SMC parameter"):
+    assert [p.name for p in smc.state] == ["integral"]
+    with pytest.raises(LayoutError, match=r"unknown smc parameter\(s\) \['gain'\]"):
         make_serial_smc(gain=1.0)
+    with pytest.raises(LayoutError, match="smc parameter 'Ks' needs 1 or 6 values, got 2"):
+        make_serial_smc(Ks=[1.0, 2.0])

@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from afp_cell.builtin_pid import KD as DEFAULT_KD
+from afp_cell.builtin_pid import KI as DEFAULT_KI
+from afp_cell.builtin_pid import KP as DEFAULT_KP
 from controllers.parallel_dynamics import ParallelDynamics, numeric
 from controllers.transformer import holding_torque, make_transformer
-from plant_exudyn.parallel_robot import DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, JointPid
+from plant_exudyn.parallel_robot import JointPid
 
 POSE0 = np.array([0.0, 0.0, 0.118, 0.0, 0.0, 0.0])
 

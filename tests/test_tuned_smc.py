@@ -19,7 +19,7 @@ from controllers.rbf_tuner import make_rbf_smc
 from controllers.sn_tuner import make_sn_smc
 from controllers.spec import unpack
 from controllers.task_smc import HOME, make_task_smc
-from controllers.tuned_smc import state_slices
+from controllers.tuned_smc import state_layout
 
 HOME_A = np.asarray(HOME)
 
@@ -111,7 +111,7 @@ def tuned_numpy(net, project, u, st, p, base, hold_force):
 
 
 def state_dict(xi, nt):
-    return {k: np.asarray(xi[sl], float).copy() for k, sl in state_slices(nt).items()}
+    return {k: np.asarray(xi[sl], float).copy() for k, sl in state_layout(nt).slices.items()}
 
 
 def true_step(dyn, x, xd, force, dt, substeps=10):
@@ -230,7 +230,8 @@ def test_frozen_tuning_equals_task_smc(dyn, kind):
         np.testing.assert_allclose(y[:24], yt, rtol=1e-12, atol=1e-11)
         last = xn
     np.testing.assert_array_equal(
-        state_dict(last, nt)["theta"], np.asarray(step.initial_state)[state_slices(nt)["theta"]]
+        state_dict(last, nt)["theta"],
+        np.asarray(step.initial_state)[state_layout(nt).slices["theta"]],
     )
 
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from plant_exudyn.poses import rot_x, rot_y, rot_z
+from afp_cell.poses import rot_x, rot_y, rot_z
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]
@@ -96,12 +96,12 @@ class M20iAParameters:
         f = float(factor)
         return replace(
             self,
-            link_masses=tuple(f * m for m in self.link_masses),
-            link_inertias=tuple(tuple(f * v for v in inr) for inr in self.link_inertias),
+            link_masses=_scale6(f, self.link_masses),
+            link_inertias=tuple(_scale3(f, inr) for inr in self.link_inertias),
             head_mass=f * self.head_mass,
-            head_inertia=tuple(f * v for v in self.head_inertia),
-            viscous=tuple(f * v for v in self.viscous),
-            coulomb=tuple(f * v for v in self.coulomb),
+            head_inertia=_scale3(f, self.head_inertia),
+            viscous=_scale6(f, self.viscous),
+            coulomb=_scale6(f, self.coulomb),
         )
 
     def without_friction(self) -> M20iAParameters:
@@ -127,6 +127,14 @@ class M20iAParameters:
             )
             out[5] = combine_rigid_bodies(out[5], head)
         return out
+
+
+def _scale3(f: float, v: Vec3) -> Vec3:
+    return (f * v[0], f * v[1], f * v[2])
+
+
+def _scale6(f: float, v: Vec6) -> Vec6:
+    return (f * v[0], f * v[1], f * v[2], f * v[3], f * v[4], f * v[5])
 
 
 def combine_rigid_bodies(

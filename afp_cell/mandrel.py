@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plant_exudyn.rss_geometry import RigidInertia
+from afp_cell.rss_geometry import RigidInertia
 
 
 class MandrelFitError(ValueError):
@@ -165,13 +165,13 @@ def check_fit(mandrel: YMandrel, envelope: FitEnvelope | None = None) -> None:
 def combine_inertias(parts: list[RigidInertia]) -> RigidInertia:
     """Sum of rigid bodies given in one frame: total mass, COM, inertia about the COM."""
     m = sum(p.mass for p in parts)
-    com = sum(p.mass * p.com_array() for p in parts) / m
+    com = np.sum([p.mass * p.com_array() for p in parts], axis=0) / m
     tensor = np.zeros((3, 3))
     for p in parts:
         r = p.com_array() - com
         tensor += p.inertia_array() + p.mass * (r @ r * np.eye(3) - np.outer(r, r))
-    return RigidInertia(m, tuple(com), _tuple33(tensor))
+    return RigidInertia(m, (float(com[0]), float(com[1]), float(com[2])), _tuple33(tensor))
 
 
 def _tuple33(a: np.ndarray) -> tuple[tuple[float, float, float], ...]:
-    return tuple(tuple(float(x) for x in row) for row in a)
+    return tuple((float(row[0]), float(row[1]), float(row[2])) for row in a)

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from plant_exudyn.poses import euler_zyx_to_matrix, rot_z
-from plant_exudyn.rss_geometry import CRANK_LIMIT, RSSGeometry
+from afp_cell.poses import euler_zyx_to_matrix, rot_z
+from afp_cell.rss_geometry import CRANK_LIMIT, RSSGeometry
 
 
 class ReachError(ValueError):
