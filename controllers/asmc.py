@@ -32,10 +32,14 @@ Build options: `network` (nn_estimators.network_config: nodes, init, box, rates)
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import casadi as ca
 import numpy as np
 
+from afp_cell.m20ia import M20iAParameters
 from controllers import smc
+from controllers.layout import Field, Layout
 from controllers.nn_estimators import (
     N_IN,
     NetworkConfig,
@@ -45,9 +49,7 @@ from controllers.nn_estimators import (
     output_scale,
 )
 from controllers.serial_dynamics import SerialDynamics
-from controllers.spec import StepFunction, parameter_ports, slices, split_symbols
-from cosim.unit import Port
-from plant_exudyn.m20ia import M20iAParameters
+from controllers.spec import StepFunction
 
 ACCEL = 0.1  # rad/s^2: what the initial weights estimate, times the joint inertia
 LAMBDA_NN = smc.LAMBDA_I
@@ -59,21 +61,14 @@ DESCRIPTIONS = {
 }
 
 
-INPUTS = tuple(
-    Port(n, 6, u, d)
-    for n, u, d in (
-        ("q_d", "rad", "desired joint angles"),
-        ("qd_d", "rad/s", "desired joint speeds"),
-        ("qdd_d", "rad/s2", "desired joint accelerations"),
-        ("q", "rad", "measured joint angles"),
-        ("qd", "rad/s", "measured joint speeds"),
-    )
+INPUTS = smc.INPUTS.named("asmc input")
+OUTPUTS = Layout(
+    "asmc output",
+    smc.OUTPUTS.fields + (Field("dU_hat", 6, "N.m", "estimated lumped uncertainty (eq. 6.18)"),),
 )
-OUTPUTS = (
-    Port("tau", 6, "N.m", "control torque (eq. 6.20)"),
-    Port("s", 6, "rad/s", "sliding variable (eq. 6.5)"),
-    Port("e", 6, "rad", "position error q_d - q (eq. 6.4)"),
-    Port("dU_hat", 6, "N.m", "estimated lumped uncertainty (eq. 6.18)"),
+PARAMETERS = Layout(
+    "asmc parameter",
+    tuple(replace(f, default=1.0) if f.name == "switching" else f for f in smc.PARAMETERS.fields),
 )
 
 
@@ -99,8 +94,15 @@ def interleave(e: ca.SX, e_dot: ca.SX) -> ca.SX:
     return ca.vertcat(*[v for k in range(6) for v in (e[k], e_dot[k])])
 
 
-def state_slices(cfg: NetworkConfig) -> dict[str, slice]:
-    return slices({"integral": 6, "y": 6, "theta": cfg.network.n_theta})
+def state_layout(cfg: NetworkConfig) -> Layout:
+    return Layout(
+        "asmc state",
+        (
+            Field("integral", 6, "rad", "integral of s up to t_k"),
+            Field("y", 6, "", "network output Y of the previous sample (fed back, eq. 6.12)"),
+            Field("theta", cfg.network.n_theta, "", "network parameters (nn_estimators.py)"),
+        ),
+    )
 
 
 def make_asmc(
@@ -112,57 +114,41 @@ def make_asmc(
     dyn = SerialDynamics(params)
     inertia = scale * np.diag(np.asarray(dyn.M(np.zeros(6)), float))
     cfg, u_scale, gains = estimator_setup(kind, network, inertia, LAMBDA_NN)
-    defaults: dict[str, object] = {
-        "dt": 0.001,
-        "zeta": np.full(6, smc.ZETA),
-        **smc.default_gains(params, scale),
-        "phi": np.full(6, smc.PHI),
-        "switching": 1.0,
-        "nominal_scale": scale,
-        "tau_max": np.full(6, 1e6),
-    }
-    unknown = set(overrides) - set(defaults)
-    if unknown:
-        raise KeyError(
-            f"unknown {kind}_asmc parameter(s) {sorted(unknown)}; known: {sorted(defaults)}"
-        )
-    defaults.update(overrides)
-    sl = state_slices(cfg)
-    xi0 = np.zeros(sl["theta"].stop)
-    xi0[sl["theta"]] = cfg.theta0
-    return StepFunction(
-        name=f"{kind}_asmc",
-        description=DESCRIPTIONS[kind],
-        function=_build(dyn, cfg, gains, u_scale, kind),
+    values = PARAMETERS.resolve(overrides, smc.default_gains(params, scale))
+    state = state_layout(cfg)
+    return StepFunction.from_layouts(
+        f"{kind}_asmc",
+        DESCRIPTIONS[kind],
+        _build(dyn, cfg, gains, u_scale, kind),
         inputs=INPUTS,
         outputs=OUTPUTS,
-        parameters=parameter_ports(smc._PARAMETERS, defaults),
-        initial_state=tuple(float(v) for v in xi0),
+        parameters=PARAMETERS,
+        state=state,
+        values=values,
+        initial={"theta": cfg.theta0},
     )
 
 
 def _build(dyn: SerialDynamics, cfg: NetworkConfig, gains, u_scale, kind: str) -> ca.Function:
-    sl = state_slices(cfg)
-    n_p = sum(size for size, _, _ in smc._PARAMETERS.values())
-    u, xi, p = ca.SX.sym("u", 30), ca.SX.sym("xi", sl["theta"].stop), ca.SX.sym("p", n_p)
-    q_d, qd_d, qdd_d, q, qd = (u[6 * k : 6 * k + 6] for k in range(5))
-    par = split_symbols(p, {name: size for name, (size, _, _) in smc._PARAMETERS.items()})
-    e, e_dot = q_d - q, qd_d - qd
+    state = state_layout(cfg)
+    u, xi, p = INPUTS.symbol("u"), state.symbol("xi"), PARAMETERS.symbol("p")
+    inp, st, par = INPUTS.split(u), state.split(xi), PARAMETERS.split(p)
+    q, qd = inp["q"], inp["qd"]
+    e, e_dot = inp["q_d"] - q, inp["qd_d"] - qd
     s = e_dot + par["zeta"] * e
-    qd_r, qdd_r = qd_d + par["zeta"] * e, qdd_d + par["zeta"] * e_dot
+    qd_r, qdd_r = inp["qd_d"] + par["zeta"] * e, inp["qdd_d"] + par["zeta"] * e_dot
     m, c = dyn.mass_matrix(q), dyn.coriolis_matrix(q, qd)
     tau_n = par["nominal_scale"] * (m @ qdd_r + c @ qd_r + dyn.gravity(q) + dyn.friction_torque(qd))
     x = interleave(e, e_dot)
     assert x.shape[0] == N_IN
     du_hat, y, theta_next = estimator_step(
-        cfg, gains, x, xi[sl["y"]], xi[sl["theta"]], s, ca.DM(u_scale), par["dt"]
+        cfg, gains, x, st["y"], st["theta"], s, ca.DM(u_scale), par["dt"]
     )
     sw = switching_term(s, par["phi"], par["switching"])
-    integral = xi[sl["integral"]]
-    tau = tau_n + du_hat + par["Ks"] * s + par["Ki"] * integral + par["Kr"] * sw
+    tau = tau_n + du_hat + par["Ks"] * s + par["Ki"] * st["integral"] + par["Kr"] * sw
     tau = ca.fmin(ca.fmax(tau, -par["tau_max"]), par["tau_max"])
-    y_out = ca.vertcat(tau, s, e, du_hat)
-    xi_next = ca.vertcat(integral + par["dt"] * s, y, theta_next)
+    y_out = OUTPUTS.compose(tau=tau, s=s, e=e, dU_hat=du_hat)
+    xi_next = state.compose(integral=st["integral"] + par["dt"] * s, y=y, theta=theta_next)
     return ca.Function(
         f"{kind}_asmc", [u, xi, p], [y_out, xi_next], ["u", "xi", "p"], ["y", "xi_next"]
     )

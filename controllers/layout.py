@@ -99,9 +99,7 @@ class Layout:
         f = self.field(name)
         arr = np.asarray(value, dtype=float).ravel()
         if arr.size not in (1, f.size):
-            raise LayoutError(
-                f"{self.what} {name!r} needs 1 or {f.size} values, got {arr.size}"
-            )
+            raise LayoutError(f"{self.what} {name!r} needs 1 or {f.size} values, got {arr.size}")
         return np.broadcast_to(arr, (f.size,)).astype(float)
 
     def resolve(
@@ -112,9 +110,7 @@ class Layout:
         LayoutError; all unknown names are listed at once."""
         unknown = sorted(set(overrides) - set(self._by_name))
         if unknown:
-            raise LayoutError(
-                f"unknown {self.what}(s) {unknown}; known: {', '.join(self.names)}"
-            )
+            raise LayoutError(f"unknown {self.what}(s) {unknown}; known: {', '.join(self.names)}")
         merged: dict[str, object] = {f.name: f.default for f in self.fields}
         merged.update(computed or {})
         merged.update(overrides)

@@ -100,8 +100,13 @@ PARAMETERS = Layout(
         Field("eps", 6, "", "boundary-layer width of sat(s / eps) (eq. 5.10)", None),
         Field("nominal_scale", 1, "", "nominal model = scale x true model (eq. 5.7)", 0.8),
         Field("tau_hold", 6, "N.m", "crank torques applied when the law takes over", 0.0),
-        Field("bumpless", 1, "", "1 = first force J_inv^T tau_hold, 0 = integral from zero "
-              "(thesis)", 0.0),
+        Field(
+            "bumpless",
+            1,
+            "",
+            "1 = first force J_inv^T tau_hold, 0 = integral from zero (thesis)",
+            0.0,
+        ),
     ),
 )
 STATE = Layout(

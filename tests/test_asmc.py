@@ -11,12 +11,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from afp_cell.m20ia import M20iAParameters
 from controllers import asmc
 from controllers.nn_estimators import N_IN, N_OUT, estimator_function
 from controllers.serial_dynamics import SerialDynamics
 from cosim.errors import ScenarioError
 from cosim.scenario.apply import plan_scenario
-from plant_exudyn.m20ia import M20iAParameters
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 KINDS = ("drnn", "rnn", "rbf")
