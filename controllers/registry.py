@@ -23,6 +23,9 @@ _FACTORIES: dict[str, tuple[str, str]] = {
     "drnn_asmc": ("controllers.asmc", "make_drnn_asmc"),
     "rnn_asmc": ("controllers.asmc", "make_rnn_asmc"),
     "rbf_asmc": ("controllers.asmc", "make_rbf_asmc"),
+    "task_drnn_asmc": ("controllers.task_asmc", "make_task_drnn_asmc"),
+    "task_rnn_asmc": ("controllers.task_asmc", "make_task_rnn_asmc"),
+    "task_rbf_asmc": ("controllers.task_asmc", "make_task_rbf_asmc"),
 }
 
 
