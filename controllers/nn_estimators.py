@@ -138,7 +138,10 @@ def _vector(value: object, size: int, key: str) -> np.ndarray:
 
 def _nodes(kind: str, given: object) -> tuple[int, ...]:
     layers = KINDS[kind][0]
-    items = [given] * layers if np.isscalar(given) else list(given)  # type: ignore[arg-type]
+    if isinstance(given, (list, tuple)):
+        items = list(given)
+    else:
+        items = [given] * layers
     if len(items) != layers:
         raise NetworkConfigError(
             "network.nodes", f"a {kind} network has {layers} hidden layer(s), got {len(items)}"
