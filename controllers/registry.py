@@ -10,6 +10,15 @@ import importlib
 from collections.abc import Callable
 
 from controllers.spec import StepFunction
+from cosim.errors import CosimError
+
+
+class UnknownControllerError(CosimError, KeyError):
+    """No controller of that name is registered; the message lists the known names."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
 
 _FACTORIES: dict[str, tuple[str, str]] = {
     "smc": ("controllers.smc", "make_serial_smc"),
@@ -29,9 +38,9 @@ def names() -> list[str]:
 
 
 def factory(name: str) -> Callable[..., StepFunction]:
-    """The factory of `name`; KeyError lists the known names."""
+    """The factory of `name`; UnknownControllerError lists the known names."""
     if name not in _FACTORIES:
-        raise KeyError(f"unknown controller {name!r}; known: {', '.join(names())}")
+        raise UnknownControllerError(f"unknown controller {name!r}; known: {', '.join(names())}")
     module, attr = _FACTORIES[name]
     return getattr(importlib.import_module(module), attr)
 

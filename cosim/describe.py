@@ -1,30 +1,49 @@
-"""`cosim describe NAME`: the ports and parameters of a unit kind or a controller, as a user
-writing a scenario needs them (names, sizes, units, defaults, what they mean)."""
+"""`cosim describe NAME`: the options, ports and parameters of a unit kind or a controller, as a
+user writing a scenario needs them (names, sizes, units, defaults, what they mean).
+
+A kind's options are printed from the same schema that checks `units.<name>.options`
+(cosim.kind, cosim.scenario.options), so what describe shows is what validate accepts.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
+from controllers import registry
+from cosim.errors import ScenarioError
+from cosim.scenario.options import option_rows
+from cosim.scenario.schema import UnitConfig
+from cosim.scenario.strict import Problems
 from cosim.unit import Port, UnitDescription
+from cosim.units.controller import ControllerUnit
+from cosim.units.kinds import KINDS, build_unit
+
+OptionRows = list[tuple[str, str, str, str]]
 
 
-def describe_name(name: str, options: dict[str, Any] | None = None) -> tuple[str, UnitDescription]:
-    """(title, description) of a registry controller or a unit kind built with `options`."""
-    from controllers import registry
-    from cosim.scenario.schema import UnitConfig
-    from cosim.units.controller import ControllerUnit
-    from cosim.units.kinds import KINDS, build_unit
-
+def describe_name(
+    name: str, options: dict[str, Any] | None = None
+) -> tuple[str, UnitDescription, OptionRows | None]:
+    """(title, ports, option rows) of a registry controller (built with `options` as its build
+    options) or of a unit kind (built with `options` as its options)."""
     if name in registry.names():
         step = registry.factory(name)(**(options or {}))
-        title = f"controller {name}: {step.description} (scenario: kind: controller)"
-        return title, ControllerUnit(name, step).describe()
+        title = (
+            f"controller {name}: {step.description}\n"
+            f"scenario: kind: controller, controller: {name}; the unit's period sets dt"
+        )
+        return title, ControllerUnit(name, step).describe(), None
     if name in KINDS:
         if name in ("controller", "fmu"):
             raise KeyError(f"describe a controller by its name ({', '.join(registry.names())})")
-        unit = build_unit(name, UnitConfig(kind=name, options=options or {}), Path.cwd())
-        return f"unit kind {name}: {KINDS[name].summary}", unit.describe()
+        kind = KINDS[name]
+        problems = Problems("cosim describe --option")
+        cfg = UnitConfig(kind=name, options=options or {})
+        unit = build_unit(name, cfg, Path.cwd(), 1e-3, problems)
+        if unit is None:
+            raise ScenarioError(problems)
+        return f"unit kind {name}: {kind.summary}", unit.describe(), option_rows(kind.options)
     known = ", ".join(registry.names() + list(KINDS))
     raise KeyError(f"nothing named {name!r}; controllers and unit kinds: {known}")
 
@@ -43,13 +62,26 @@ def _rows(ports: tuple[Port, ...], with_default: bool) -> list[str]:
     return lines
 
 
-def format_description(title: str, desc: UnitDescription) -> str:
+def _option_lines(rows: OptionRows) -> list[str]:
+    lines = []
+    for name, text, default, doc in rows:
+        lines.append(f"  {name:18s} {doc}")
+        lines.append(f"  {'':18s} {text}; default {default}")
+    return lines
+
+
+def format_description(
+    title: str, desc: UnitDescription, options: OptionRows | None = None
+) -> str:
     timing = (
         "outputs at t from inputs at t (feedthrough)"
         if desc.feedthrough
         else "outputs at t + dt from its state (no feedthrough: breaks loops)"
     )
     out = [title, f"output timing: {timing}"]
+    if options is not None:
+        out.append("options (units.<name>.options):" if options else "options: none")
+        out += _option_lines(options)
     for label, ports, defaults in (
         ("inputs", desc.inputs, False),
         ("outputs", desc.outputs, False),

@@ -57,6 +57,7 @@ IMPLICIT_SOLVERS = {
     "GeneralizedAlpha": exu.DynamicSolverType.GeneralizedAlpha,
     "NewmarkIndex3": exu.DynamicSolverType.GeneralizedAlpha,
 }
+SOLVERS = (*EXPLICIT_SOLVERS, *IMPLICIT_SOLVERS)
 """NewmarkIndex3: trapezoidal Newmark (beta 1/4, gamma 1/2) with position-level (index-3)
 constraints. Constraints hold to the Newton tolerance at every step (no drift), and the state
 is coordinates, velocities and accelerations only, so rollback is bit exact (generalized-alpha

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import exudyn as exu
 import numpy as np
@@ -23,9 +23,10 @@ from afp_cell.mandrel import YMandrel, check_fit
 from afp_cell.rss_geometry import RSSGeometry
 from afp_cell.rss_kinematics import check_crank_range
 from afp_cell.rss_statics import static_crank_torques
+from cosim.kind import Bound, OneOf, UnitKind, UnitRequest, option
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
-from plant_exudyn.lockstep import EXPLICIT_SOLVERS, LockstepConfig, LockstepSolver
+from plant_exudyn.lockstep import EXPLICIT_SOLVERS, SOLVERS, LockstepConfig, LockstepSolver
 from plant_exudyn.rss_rigid_model import RigidBodyModel, build_rigid_model
 from plant_exudyn.rss_tree_model import (
     CRANKS,
@@ -316,3 +317,41 @@ class ParallelRobotUnit(Unit):
         stepper = getattr(self, "stepper", None)
         if stepper is not None:
             stepper.finalize()
+
+
+@dataclass(frozen=True)
+class ParallelRobotOptions:
+    """Structural options of kind parallel_robot (PID gains and the start pose are parameters)."""
+
+    input_mode: Literal["position", "torque"] = option(
+        "position", "position: theta_d through the built-in PID (eq. 5.48); torque: tau"
+    )
+    substeps: Annotated[int, Bound(ge=1)] = option(1, "integrator steps per unit step")
+    solver: Annotated[str, OneOf(("Newmark", *SOLVERS))] = option("Newmark", "Exudyn integrator")
+    layout: Annotated[str, OneOf(LAYOUTS)] = option(DEFAULT_LAYOUT, "Exudyn model layout")
+    newton_tolerance: Annotated[float, Bound(gt=0.0)] = option(
+        DEFAULT_NEWTON_TOLERANCE, "relative Newton tolerance (implicit solvers)"
+    )
+    reuse_jacobian: bool = option(DEFAULT_REUSE_JACOBIAN, "keep Newton's matrix across steps")
+    geometry: RSSGeometry | None = option(None, "6-RSS geometry and inertia (afp_cell)")
+    mandrel: YMandrel | None = option(None, "Y mandrel dimensions (afp_cell)")
+
+
+def _build_unit(req: UnitRequest) -> ParallelRobotUnit:
+    o = req.options
+    return ParallelRobotUnit(
+        req.name,
+        o.input_mode,
+        o.substeps,
+        o.solver,
+        o.geometry,
+        o.mandrel,
+        o.layout,
+        o.newton_tolerance,
+        o.reuse_jacobian,
+    )
+
+
+KIND = UnitKind(
+    "6-RSS parallel robot + rotary stage + Y mandrel (Exudyn)", ParallelRobotOptions, _build_unit
+)

@@ -21,11 +21,13 @@ Ports, for every target T of `targets`:
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 
 from afp_cell.poses import transform_to_pose
+from cosim.kind import UnitKind, UnitRequest, option
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.ctrack import CTrackSensor, Frame, SensorPlacement, WorkingVolume
 from plant_exudyn.photogrammetry import CameraConfig
@@ -185,3 +187,39 @@ class PhotogrammetryUnit(Unit):
 def _relative(base: Frame, body: Frame) -> np.ndarray:
     assert base.transform is not None and body.transform is not None
     return transform_to_pose(np.linalg.solve(base.transform, body.transform))
+
+
+@dataclass(frozen=True)
+class PhotogrammetryOptions:
+    """Options of kind photogrammetry: what is tracked and how the sensor is set up."""
+
+    targets: list[str] = option(
+        factory=lambda: ["serial_ee"], doc="tracked reflector targets (serial_ee, platform, base)"
+    )
+    reflectors: dict[str, Any] | None = option(
+        None, "target -> reflector points (or {points, normals}) replacing the default layout"
+    )
+    camera: CameraConfig | None = option(None, "dual-camera geometry and pixel noise")
+    placement: SensorPlacement | None = option(None, "where the sensor stands, where it looks")
+    working_volume: WorkingVolume | None = option(None, "world box the targets move in")
+    report_frame: Literal["sensor", "world"] = option("sensor", "frame of the reported poses")
+    base_target: str | None = option("base", "target the *_rel outputs are relative to")
+    seed: int = option(0, "noise seed when no `seed` parameter is derived")
+
+
+def _build_unit(req: UnitRequest) -> PhotogrammetryUnit:
+    o = req.options
+    return PhotogrammetryUnit(
+        req.name,
+        o.targets,
+        o.reflectors,
+        o.camera,
+        o.placement,
+        o.working_volume,
+        o.report_frame,
+        o.base_target,
+        o.seed,
+    )
+
+
+KIND = UnitKind("C-Track 780 dual-camera photogrammetry sensor", PhotogrammetryOptions, _build_unit)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Annotated, Any
 
 import exudyn as exu
 import exudyn.itemInterface as eii
@@ -30,9 +30,10 @@ from exudyn.robotics import Robot, RobotBase, RobotLink, RobotTool
 
 from afp_cell.m20ia import M20iAParameters
 from afp_cell.poses import matrix_to_euler_zyx, pose_to_transform, rot_x, rot_z
+from cosim.kind import Bound, OneOf, UnitKind, option
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
-from plant_exudyn.lockstep import LockstepConfig, LockstepSolver
+from plant_exudyn.lockstep import SOLVERS, LockstepConfig, LockstepSolver
 
 _AXIS_NAMES = ("x", "y", "z")
 
@@ -339,3 +340,18 @@ class SerialRobotUnit(Unit):
         if self._stepper is None:
             raise RuntimeError(f"unit {self.name!r} used before setup()")
         return self._stepper
+
+
+@dataclass(frozen=True)
+class SerialRobotOptions:
+    """Structural options of kind serial_robot (the physical ones are parameters)."""
+
+    solver: Annotated[str, OneOf(SOLVERS)] = option("RK44", "Exudyn integrator")
+    substeps: Annotated[int, Bound(ge=1)] = option(1, "integrator steps per unit step")
+
+
+KIND = UnitKind(
+    "Fanuc M-20iA + AFP head (Exudyn)",
+    SerialRobotOptions,
+    lambda req: SerialRobotUnit(req.name, req.options.solver, req.options.substeps),
+)

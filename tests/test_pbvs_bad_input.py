@@ -54,4 +54,5 @@ def test_mistyped_mandrel_field_is_rejected(tmp_path):
     with pytest.raises(ScenarioError) as err:
         plan_scenario(path)
     (problem,) = err.value.problems
-    assert problem.path == "units.robot.options" and "raduis" in problem.message
+    assert problem.path == "units.robot.options.mandrel.raduis"
+    assert "unknown option 'raduis'" in problem.message and "radius" in problem.message

@@ -19,7 +19,8 @@ from cosim.scenario.loader import load_scenario
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
 from cosim.system import Connection, SystemStructure, check_connection
-from cosim.units.kinds import KindError, build_unit
+from cosim.time import to_s
+from cosim.units.kinds import build_unit
 
 
 @dataclass
@@ -92,21 +93,20 @@ def _add_unit(
     if not name.isidentifier():
         problems.add(where, "unit names must be identifiers (letters, digits, _)")
         return
-    try:
-        unit = build_unit(name, cfg, base)
-        desc = unit.describe()
-    except KindError as e:
-        problems.add(f"{where}.{e.key}", str(e))
+    period = cfg.period if cfg.period is not None else s.time.step
+    if period <= 0:
+        problems.add(f"{where}.period", "must be > 0")
         return
+    try:
+        unit = build_unit(name, cfg, base, to_s(period), problems)
+        if unit is None:
+            return
+        desc = unit.describe()
     except ImportError as e:
         problems.add(f"{where}.kind", f"kind {cfg.kind!r} is not available here: {e}")
         return
     except (ValueError, TypeError, OSError) as e:
         problems.add(f"{where}.options", str(e))
-        return
-    period = cfg.period if cfg.period is not None else s.time.step
-    if period <= 0:
-        problems.add(f"{where}.period", "must be > 0")
         return
     params = _values(cfg.parameters, desc.parameters, f"{where}.parameters", "parameter", problems)
     inputs = _values(cfg.inputs, desc.inputs, f"{where}.inputs", "input", problems)

@@ -27,10 +27,10 @@ class UnitConfig:
     kind: str = ""  # what runs it: controller, fmu, serial_robot, sinusoid, fourier, ...
     period: Duration | None = None  # step period; default time.step
     controller: str | None = None  # kind controller: registry name (`cosim list`)
-    fmi: Literal[2, 3] = 2  # kind controller: FMI version of the exported FMU
+    fmi: Literal[2, 3] | None = None  # kind controller: FMI version of the FMU (default 2)
     path: str | None = None  # kind fmu: path of the .fmu (relative to the scenario file)
-    build: dict[str, Any] = field(default_factory=dict)  # build-time options of a controller
-    options: dict[str, Any] = field(default_factory=dict)  # constructor options of the unit
+    build: dict[str, Any] | None = None  # kind controller: build-time options of its factory
+    options: dict[str, Any] = field(default_factory=dict)  # the kind's options (its schema)
     parameters: dict[str, Value] = field(default_factory=dict)  # parameter values
     inputs: dict[str, Value] = field(default_factory=dict)  # held values of unconnected inputs
     feedthrough: bool | None = None  # kind fmu: override the output timing (see cosim.unit)

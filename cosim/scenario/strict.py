@@ -158,3 +158,8 @@ def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
         if converted is not None or value is None:
             kwargs[key] = converted
     return cls(**kwargs)
+
+
+def describe_type(tp: Any) -> str:
+    """What a value of schema type `tp` must be, as the problems say it ('an integer')."""
+    return _describe(tp)

@@ -3,18 +3,28 @@
 Describing needs no compiler (so `cosim validate` is instant); the FMU is built (or taken from
 the cache) at setup and then every call goes to the FMU through fmpy: the run uses exactly the
 binary another tool would load.
+
+Kind `controller` (`KIND`): keys `controller` (registry name), `fmi` (2 or 3) and `build` (the
+factory's keyword options). The unit's period is the controller's sample period: it is passed
+to the factory as `dt`, so the FMU's default `dt` is the period; a `parameters.dt` or
+`build.dt` that says otherwise is a scenario error (two sources of truth for one period).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from controllers import registry
 from controllers.spec import StepFunction
+from cosim.kind import KindError, NoOptions, UnitKind, UnitRequest
 from cosim.unit import Unit, UnitDescription
+from cosim.units.fmu import FmuUnit
+from fmus.build import build_fmu
 
 
 class ControllerUnit(Unit):
@@ -47,9 +57,6 @@ class ControllerUnit(Unit):
         return self._fmu
 
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
-        from cosim.units.fmu import FmuUnit
-        from fmus.build import build_fmu
-
         self.fmu_path = build_fmu(self.step, self.fmi_version)
         self._fmu = FmuUnit(self.name, self.fmu_path, feedthrough=True)
         self._fmu.setup(parameters, start_ns)
@@ -75,3 +82,44 @@ class ControllerUnit(Unit):
 
     def restore_state(self, state: Any) -> None:
         self._unit().restore_state(state)
+
+
+def _period_is_dt(req: UnitRequest, build: dict[str, Any]) -> None:
+    """KindError if `parameters.dt` or `build.dt` contradicts the unit's period."""
+    for key, value in (("parameters.dt", req.parameters.get("dt")), ("build.dt", build.get("dt"))):
+        if value is None:
+            continue
+        given = np.asarray(value, dtype=float).ravel()
+        if given.size != 1 or not math.isclose(float(given[0]), req.period_s, rel_tol=1e-9):
+            shown = f"{given[0]:g}" if given.size == 1 else str(given.tolist())
+            raise KindError(
+                key,
+                f"dt = {shown} s contradicts the unit's period ({req.period_s:g} s): the period "
+                "is the controller's sample period; leave dt out or set `period:`",
+            )
+
+
+def _build(req: UnitRequest) -> Unit:
+    name = req.keys.get("controller")
+    if not name:
+        known = ", ".join(registry.names())
+        raise KindError("controller", f"kind controller needs `controller:` (one of {known})")
+    if name not in registry.names():
+        known = ", ".join(registry.names())
+        raise KindError("controller", f"unknown controller {name!r}; known: {known}")
+    build = dict(req.keys.get("build") or {})
+    _period_is_dt(req, build)
+    build["dt"] = req.period_s
+    try:
+        step = registry.factory(name)(**build)
+    except (ValueError, TypeError) as e:  # LayoutError, a bad window, an unknown keyword
+        raise KindError("build", f"bad build options for {name}: {e}") from e
+    return ControllerUnit(req.name, step, int(req.keys.get("fmi") or 2))
+
+
+KIND = UnitKind(
+    summary="a registry controller exported as an FMU (keys: controller, fmi, build)",
+    options=NoOptions,
+    build=_build,
+    keys=("controller", "fmi", "build"),
+)

@@ -1,119 +1,118 @@
-"""Unit kinds a scenario can name: kind -> builder. Imports are lazy (python-can style), so a
-scenario of signals and FMUs never imports Exudyn, and a missing optional part names itself.
+"""The unit kinds a scenario can name, found through entry points, and building one unit.
+
+Kinds are not listed here: every installed distribution registers its own under the
+entry-point group `afp_cosim.units` (cosim.kind), this one in pyproject.toml. A kind is loaded
+(its module imported) only when a scenario or a command names it, so a scenario of signals and
+FMUs never imports Exudyn, and a third-party kind needs no edit in cosim.
+
+`build_unit` is the pre-flight of one unit, shared by `cosim validate` and `cosim run`: the
+kind exists, the unit carries no key of another kind, its options pass the kind's schema (all
+problems at once, full key paths), then the kind constructs it.
 """
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
+from cosim.kind import ENTRY_POINT_GROUP, KindError, UnitKind, UnitRequest
+from cosim.scenario.options import convert_options
 from cosim.scenario.schema import UnitConfig
+from cosim.scenario.strict import Problems
 from cosim.unit import Unit
 
+# Unit keys some kinds read beyond kind/period/parameters/inputs/options (UnitConfig fields
+# that are None unless the scenario gives them). A kind claims the ones it uses (UnitKind.keys).
+KIND_KEYS = ("controller", "fmi", "build", "path", "feedthrough")
 
-class KindError(ValueError):
-    """A unit's kind-specific configuration is wrong; `key` is the config key at fault."""
-
-    def __init__(self, key: str, message: str):
-        self.key = key
-        super().__init__(message)
+__all__ = ["KINDS", "KindError", "build_unit", "kind_names", "load_kind"]
 
 
-@dataclass(frozen=True)
-class Kind:
-    summary: str
-    build: Callable[[str, UnitConfig, Path], Unit]
+def _entry_points() -> dict[str, EntryPoint]:
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
-def _class(module: str, name: str):
-    return getattr(importlib.import_module(module), name)
+def kind_names() -> list[str]:
+    """Every registered kind, sorted (nothing is imported)."""
+    return sorted(_entry_points())
 
 
-def _with_options(module: str, cls: str) -> Callable[[str, UnitConfig, Path], Unit]:
-    def build(name: str, cfg: UnitConfig, base: Path) -> Unit:
-        klass = _class(module, cls)
+def load_kind(name: str) -> UnitKind:
+    """The UnitKind registered as `name`; KindError('kind') if there is none. An import error
+    of an installed kind propagates (ImportError): the kind is registered but not usable."""
+    ep = _entry_points().get(name)
+    if ep is None:
+        known = ", ".join(kind_names())
+        raise KindError("kind", f"unknown kind {name!r}; expected one of: {known}")
+    kind = ep.load()
+    if not isinstance(kind, UnitKind):
+        raise TypeError(f"entry point {ep.value} of kind {name!r} is not a cosim.kind.UnitKind")
+    return kind
+
+
+class _Kinds(Mapping[str, UnitKind]):
+    """name -> UnitKind over the entry points; loads a kind when it is looked up."""
+
+    def __getitem__(self, name: str) -> UnitKind:
         try:
-            return klass(name, **cfg.options)
-        except TypeError as e:
-            raise KindError("options", f"bad options for {cfg.kind}: {e}") from e
+            return load_kind(name)
+        except KindError as e:
+            raise KeyError(str(e)) from e
 
-    return build
+    def __contains__(self, name: object) -> bool:
+        return name in _entry_points()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(kind_names())
+
+    def __len__(self) -> int:
+        return len(_entry_points())
 
 
-def _controller(name: str, cfg: UnitConfig, base: Path) -> Unit:
-    from controllers import registry
-    from cosim.units.controller import ControllerUnit
+KINDS: Mapping[str, UnitKind] = _Kinds()
 
-    if not cfg.controller:
-        known = ", ".join(registry.names())
-        raise KindError("controller", f"kind controller needs `controller:` (one of {known})")
+
+def build_unit(
+    name: str, cfg: UnitConfig, base: Path, period_s: float, problems: Problems
+) -> Unit | None:
+    """Construct the unit `name` of `cfg.kind`, or None with every problem added under
+    `units.<name>`. ImportError propagates (a registered kind whose module cannot load)."""
+    where = f"units.{name}"
     try:
-        factory = registry.factory(cfg.controller)
-    except KeyError as e:
-        raise KindError("controller", e.args[0]) from e
+        kind = load_kind(cfg.kind)
+    except KindError as e:
+        problems.add(f"{where}.{e.key}", str(e))
+        return None
+    before = len(problems)
+    keys = {}
+    for key in KIND_KEYS:
+        value = getattr(cfg, key)
+        if value is None:
+            continue
+        if key in kind.keys:
+            keys[key] = value
+        else:
+            problems.add(f"{where}.{key}", f"kind {cfg.kind} has no key {key!r}{_owners(key)}")
+    options = convert_options(kind.options, cfg.options, f"{where}.options", problems)
+    if len(problems) > before:
+        return None
+    request = UnitRequest(name, options, base, period_s, keys, dict(cfg.parameters))
     try:
-        step = factory(**cfg.build)
-    except TypeError as e:
-        raise KindError("build", f"bad build options for {cfg.controller}: {e}") from e
-    return ControllerUnit(name, step, cfg.fmi)
+        return kind.build(request)
+    except KindError as e:
+        problems.add(f"{where}.{e.key}", str(e))
+    except (ValueError, TypeError, OSError) as e:
+        problems.add(f"{where}.options", str(e))
+    return None
 
 
-def _fmu(name: str, cfg: UnitConfig, base: Path) -> Unit:
-    if not cfg.path:
-        raise KindError("path", "kind fmu needs `path:` to an .fmu file")
-    path = (base / cfg.path).resolve()
-    if not path.is_file():
-        raise KindError("path", f"FMU file not found: {cfg.path} (looked at {path})")
-    from cosim.units.fmu import FmuUnit
-
-    ft = True if cfg.feedthrough is None else cfg.feedthrough
-    return FmuUnit(name, path, feedthrough=ft, **cfg.options)
-
-
-def _table(name: str, cfg: UnitConfig, base: Path) -> Unit:
-    from cosim.units.signals import Table
-
-    options = dict(cfg.options)
-    file = options.pop("file", None)
-    if not file:
-        raise KindError("options", "kind table needs options.file (a CSV, time in column 1)")
-    try:
-        return Table(name, base / file, **options)
-    except (OSError, ValueError, TypeError) as e:
-        raise KindError("options", str(e)) from e
-
-
-KINDS: dict[str, Kind] = {
-    "controller": Kind("a registry controller exported as an FMU", _controller),
-    "fmu": Kind("any FMI 2.0/3.0 co-simulation FMU file", _fmu),
-    "serial_robot": Kind(
-        "Fanuc M-20iA + AFP head (Exudyn)",
-        _with_options("plant_exudyn.serial_robot", "SerialRobotUnit"),
-    ),
-    "parallel_robot": Kind(
-        "6-RSS parallel robot + rotary stage + Y mandrel (Exudyn)",
-        _with_options("plant_exudyn.parallel_robot", "ParallelRobotUnit"),
-    ),
-    "photogrammetry": Kind(
-        "C-Track 780 dual-camera photogrammetry sensor",
-        _with_options("plant_exudyn.sensor_unit", "PhotogrammetryUnit"),
-    ),
-    "sinusoid": Kind(
-        "offset + amplitude sin(omega t + phase)", _with_options("cosim.units.signals", "Sinusoid")
-    ),
-    "fourier": Kind(
-        "finite Fourier series of eq. 5.47", _with_options("cosim.units.signals", "FourierSeries")
-    ),
-    "constant": Kind("a held vector", _with_options("cosim.units.signals", "Constant")),
-    "table": Kind("piecewise-linear CSV table", _table),
-}
-
-
-def build_unit(name: str, cfg: UnitConfig, base: Path) -> Unit:
-    """Construct the unit of `cfg.kind`; KindError names the key that is wrong."""
-    kind = KINDS.get(cfg.kind)
-    if kind is None:
-        raise KindError("kind", f"unknown kind {cfg.kind!r}; expected one of: {', '.join(KINDS)}")
-    return kind.build(name, cfg, base)
+def _owners(key: str) -> str:
+    owners = []
+    for name in kind_names():
+        try:
+            if key in load_kind(name).keys:
+                owners.append(name)
+        except ImportError:
+            continue
+    return f" (a key of kind {', '.join(owners)})" if owners else ""
