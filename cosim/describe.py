@@ -7,6 +7,7 @@ A kind's options are printed from the same schema that checks `units.<name>.opti
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -64,9 +65,11 @@ def _rows(ports: tuple[Port, ...], with_default: bool) -> list[str]:
 
 def _option_lines(rows: OptionRows) -> list[str]:
     lines = []
+    indent = " " * 21
     for name, text, default, doc in rows:
         lines.append(f"  {name:18s} {doc}")
-        lines.append(f"  {'':18s} {text}; default {default}")
+        lines += textwrap.wrap(f"{text}; default {default}", 100, initial_indent=indent,
+                               subsequent_indent=indent + "  ", break_on_hyphens=False)
     return lines
 
 

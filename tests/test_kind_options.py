@@ -147,8 +147,9 @@ def test_describe_prints_the_schema_that_validate_checks(capsys):
         assert main(["describe", name]) == 0, name
         out = capsys.readouterr().out
         assert "options (units.<name>.options):" in out
+        flat = " ".join(out.split())  # long type texts are wrapped
         for option, text, default, _ in option_rows(KINDS[name].options):
-            assert f"  {option} " in out and f"{text}; default {default}" in out, option
+            assert f"  {option} " in out and f"{text}; default {default}" in flat, option
     rows = {row[0]: row for row in option_rows(KINDS["serial_robot"].options)}
     assert rows["substeps"][1:3] == ("an integer >= 1", "1")
     assert [row[0] for row in option_rows(KINDS["table"].options)] == ["file", "columns"]
