@@ -14,11 +14,12 @@ from typing import Any
 from controllers import registry
 from cosim.errors import ScenarioError
 from cosim.scenario.options import option_rows
+from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import UnitConfig
 from cosim.scenario.strict import Problems
 from cosim.unit import Port, UnitDescription
 from cosim.units.controller import ControllerUnit
-from cosim.units.kinds import KINDS, build_unit
+from cosim.units.kinds import KINDS
 
 OptionRows = list[tuple[str, str, str, str]]
 

@@ -1,5 +1,6 @@
 """The package layers (pyproject [tool.importlinter]) hold, and the check bites: a forbidden
-import, even one hidden inside a function, breaks a contract and fails `lint-imports`."""
+import or an import cycle, even one hidden inside a function, breaks a contract and fails
+`lint-imports`."""
 
 from __future__ import annotations
 
@@ -52,6 +53,8 @@ def test_the_repository_keeps_every_contract(tree: Path):
         ("afp_cell/poses.py", "import casadi", "the cell description is plain data"),
         ("cosim/unit.py", "from cosim.scenario import apply", "inside cosim"),
         ("plant_exudyn/lockstep.py", "from cosim.scenario import schema", "packages import one"),
+        ("controllers/layout.py", "from controllers import smc", "no import cycles"),
+        ("cosim/units/signals.py", "from cosim.scenario import apply", "no import cycles"),
     ],
 )
 def test_a_forbidden_import_inside_a_function_breaks_a_contract(tree, module, statement, contract):

@@ -16,11 +16,11 @@ import numpy as np
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
 from cosim.errors import ScenarioError
 from cosim.scenario.loader import load_scenario
+from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
 from cosim.system import Connection, SystemStructure, check_connection
 from cosim.time import to_s
-from cosim.units.kinds import build_unit
 
 
 @dataclass

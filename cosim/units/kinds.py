@@ -1,32 +1,20 @@
-"""The unit kinds a scenario can name, found through entry points, and building one unit.
+"""The unit kinds a scenario can name, found through entry points.
 
 Kinds are not listed here: every installed distribution registers its own under the
 entry-point group `afp_cosim.units` (cosim.kind), this one in pyproject.toml. A kind is loaded
 (its module imported) only when a scenario or a command names it, so a scenario of signals and
-FMUs never imports Exudyn, and a third-party kind needs no edit in cosim.
-
-`build_unit` is the pre-flight of one unit, shared by `cosim validate` and `cosim run`: the
-kind exists, the unit carries no key of another kind, its options pass the kind's schema (all
-problems at once, full key paths), then the kind constructs it.
+FMUs never imports Exudyn, and a third-party kind needs no edit in cosim. Building a unit of a
+scenario from its kind is cosim.scenario.preflight.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from importlib.metadata import EntryPoint, entry_points
-from pathlib import Path
 
-from cosim.kind import ENTRY_POINT_GROUP, KindError, UnitKind, UnitRequest
-from cosim.scenario.options import convert_options
-from cosim.scenario.schema import UnitConfig
-from cosim.scenario.strict import Problems
-from cosim.unit import Unit
+from cosim.kind import ENTRY_POINT_GROUP, KindError, UnitKind
 
-# Unit keys some kinds read beyond kind/period/parameters/inputs/options (UnitConfig fields
-# that are None unless the scenario gives them). A kind claims the ones it uses (UnitKind.keys).
-KIND_KEYS = ("controller", "fmi", "build", "path", "feedthrough")
-
-__all__ = ["KINDS", "KindError", "build_unit", "kind_names", "load_kind"]
+__all__ = ["KINDS", "KindError", "kind_names", "load_kind", "owners_of_key"]
 
 
 def _entry_points() -> dict[str, EntryPoint]:
@@ -73,41 +61,8 @@ class _Kinds(Mapping[str, UnitKind]):
 KINDS: Mapping[str, UnitKind] = _Kinds()
 
 
-def build_unit(
-    name: str, cfg: UnitConfig, base: Path, period_s: float, problems: Problems
-) -> Unit | None:
-    """Construct the unit `name` of `cfg.kind`, or None with every problem added under
-    `units.<name>`. ImportError propagates (a registered kind whose module cannot load)."""
-    where = f"units.{name}"
-    try:
-        kind = load_kind(cfg.kind)
-    except KindError as e:
-        problems.add(f"{where}.{e.key}", str(e))
-        return None
-    before = len(problems)
-    keys = {}
-    for key in KIND_KEYS:
-        value = getattr(cfg, key)
-        if value is None:
-            continue
-        if key in kind.keys:
-            keys[key] = value
-        else:
-            problems.add(f"{where}.{key}", f"kind {cfg.kind} has no key {key!r}{_owners(key)}")
-    options = convert_options(kind.options, cfg.options, f"{where}.options", problems)
-    if len(problems) > before:
-        return None
-    request = UnitRequest(name, options, base, period_s, keys, dict(cfg.parameters))
-    try:
-        return kind.build(request)
-    except KindError as e:
-        problems.add(f"{where}.{e.key}", str(e))
-    except (ValueError, TypeError, OSError) as e:
-        problems.add(f"{where}.options", str(e))
-    return None
-
-
-def _owners(key: str) -> str:
+def owners_of_key(key: str) -> list[str]:
+    """The kinds that read unit key `key` (loads every kind that imports here)."""
     owners = []
     for name in kind_names():
         try:
@@ -115,4 +70,4 @@ def _owners(key: str) -> str:
                 owners.append(name)
         except ImportError:
             continue
-    return f" (a key of kind {', '.join(owners)})" if owners else ""
+    return owners
