@@ -113,7 +113,9 @@ def _build(req: UnitRequest) -> Unit:
     try:
         step = registry.factory(name)(**build)
     except (ValueError, TypeError) as e:  # LayoutError, a bad window, an unknown keyword
-        raise KindError("build", f"bad build options for {name}: {e}") from e
+        key = getattr(e, "key", None)  # a factory's own check may name the key under build
+        where = f"build.{key}" if key else "build"
+        raise KindError(where, f"bad build options for {name}: {e}") from e
     return ControllerUnit(req.name, step, int(req.keys.get("fmi") or 2))
 
 
