@@ -31,9 +31,11 @@ def describe_name(
     options) or of a unit kind (built with `options` as its options)."""
     if name in registry.names():
         step = registry.factory(name)(**(options or {}))
+        state = ", ".join(f"{p.name}[{p.size}]" if p.size > 1 else p.name for p in step.state)
         title = (
             f"controller {name}: {step.description}\n"
-            f"scenario: kind: controller, controller: {name}; the unit's period sets dt"
+            f"scenario: kind: controller, controller: {name}; the unit's period sets dt\n"
+            f"internal state ({step.n_x}): {state or 'unnamed'}"
         )
         return title, ControllerUnit(name, step).describe(), None
     if name in KINDS:

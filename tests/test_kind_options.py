@@ -153,3 +153,9 @@ def test_describe_prints_the_schema_that_validate_checks(capsys):
     rows = {row[0]: row for row in option_rows(KINDS["serial_robot"].options)}
     assert rows["substeps"][1:3] == ("an integer >= 1", "1")
     assert [row[0] for row in option_rows(KINDS["table"].options)] == ["file", "columns"]
+
+
+def test_describe_of_a_controller_names_its_state_and_the_period_rule(capsys):
+    assert main(["describe", "smc"]) == 0
+    out = capsys.readouterr().out
+    assert "internal state (6): integral[6]" in out and "the unit's period sets dt" in out
