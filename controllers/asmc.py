@@ -113,13 +113,13 @@ def make_asmc(
     scale = float(np.asarray(overrides.get("nominal_scale", 0.8)))
     dyn = SerialDynamics(params)
     inertia = scale * np.diag(np.asarray(dyn.M(np.zeros(6)), float))
-    cfg, u_scale, gains = estimator_setup(kind, network, inertia, LAMBDA_NN)
+    cfg, u_scale, _ = estimator_setup(kind, network, inertia, LAMBDA_NN)
     values = PARAMETERS.resolve(overrides, smc.default_gains(params, scale))
     state = state_layout(cfg)
     return StepFunction.from_layouts(
         f"{kind}_asmc",
         DESCRIPTIONS[kind],
-        _build(dyn, cfg, gains, u_scale, kind),
+        _build(dyn, cfg, inertia, u_scale, kind),
         inputs=INPUTS,
         outputs=OUTPUTS,
         parameters=PARAMETERS,
@@ -129,7 +129,7 @@ def make_asmc(
     )
 
 
-def _build(dyn: SerialDynamics, cfg: NetworkConfig, gains, u_scale, kind: str) -> ca.Function:
+def _build(dyn: SerialDynamics, cfg: NetworkConfig, inertia, u_scale, kind: str) -> ca.Function:
     state = state_layout(cfg)
     u, xi, p = INPUTS.symbol("u"), state.symbol("xi"), PARAMETERS.symbol("p")
     inp, st, par = INPUTS.split(u), state.split(xi), PARAMETERS.split(p)
@@ -142,7 +142,7 @@ def _build(dyn: SerialDynamics, cfg: NetworkConfig, gains, u_scale, kind: str) -
     x = interleave(e, e_dot)
     assert x.shape[0] == N_IN
     du_hat, y, theta_next = estimator_step(
-        cfg, gains, x, st["y"], st["theta"], s, ca.DM(u_scale), par["dt"]
+        cfg, inertia, x, st["y"], st["theta"], s, ca.DM(u_scale), par["dt"]
     )
     sw = switching_term(s, par["phi"], par["switching"])
     tau = tau_n + du_hat + par["Ks"] * s + par["Ki"] * st["integral"] + par["Kr"] * sw

@@ -31,6 +31,16 @@ forward Euler, then projection onto a box (the parameters stay bounded on any ru
 
 Clipping is the Euclidean projection onto the box; if theta* lies in the box the projected
 step does not increase ||theta~|| (the property the Lyapunov argument needs).
+
+Rates. Gamma = diag(k_g) is set per group from a rate lambda_g (1/s^2) and re-normalised at
+every sample from the current Jacobian J_g = dY/dtheta_g (`group_gains`): adapting group g
+moves dU_hat by T D J_g Gamma_g J_g^T D s, an integral action on s, and k_g = lambda_g / a_g
+keeps it at lambda_g m_j (the SMC's integral gain has the same form, Ki = lambda_i m_j). With
+constant k_g that action changes with the parameters themselves: the inner groups' gradients
+scale with W, which grows by orders of magnitude while learning, and with k_b = k_c = 1e-2 k_W
+(constant) the Gaussians of the serial DRNN were driven to where they vanish within a second
+(the estimate died). The normalised form is eq. 6.30 with time-varying k_g (it adds
+-(1/2) sum_g d(1/k_g)/dt ||theta~_g||^2 to dV/dt; tests/test_asmc.py checks V numerically).
 """
 
 from __future__ import annotations
@@ -243,21 +253,72 @@ def _part(value: object, net: Network, name: str, n: int, key: str) -> np.ndarra
 
 
 def estimator_function(cfg: NetworkConfig) -> ca.Function:
-    """(X, Y_prev, theta, s, u_scale) -> (Y, grad_theta (s^T diag(u_scale) Y)) by AD."""
+    """(X, Y_prev, theta, s, u_scale) -> (Y, grad_theta (s^T diag(u_scale) Y), J = dY/dtheta),
+    the derivatives by AD."""
     xs, ys = ca.SX.sym("x", N_IN), ca.SX.sym("y", N_OUT)
     ts = ca.SX.sym("theta", cfg.network.n_theta)
     ss, us = ca.SX.sym("s", N_OUT), ca.SX.sym("u", N_OUT)
     y = cfg.network.output(xs, ys, ts)
     grad = ca.gradient(ca.dot(ss, us * y), ts)
-    return ca.Function(f"{cfg.network.kind}_estimator", [xs, ys, ts, ss, us], [y, grad])
+    jac = ca.jacobian(y, ts)
+    return ca.Function(f"{cfg.network.kind}_estimator", [xs, ys, ts, ss, us], [y, grad, jac])
 
 
-def estimator_step(cfg: NetworkConfig, gains: np.ndarray, x, y_prev, theta, s, u_scale, dt):
-    """(dU_hat, Y, theta_next) of one sample (module docstring); CasADi expressions.
+def group_gains(cfg: NetworkConfig, jac, u_scale, inertia, floor=None):
+    """Gamma's diagonal for the Jacobian `jac` = dY/dtheta (6 x n_theta), symbolic or numeric.
 
-    `gains` is Gamma's diagonal (`adaptation_gains`)."""
-    y_k, g_k = estimator_function(cfg)(x, y_prev, theta, s, u_scale)
-    step = theta + dt * ca.DM(gains) * g_k
+    Adapting group g alone moves dU_hat by T D J_g Gamma_g J_g^T D s per sample
+    (D = diag(u_scale)): an integral action on s. Gamma_g = lambda_g / a_g makes it
+    lambda_g m_j on the axis it acts on most, a_g = max_j (D J_g J_g^T D)_jj / m_j, the same
+    form as the SMC's integral gain Ki = lambda_i m_j; W's column j drives output j only and
+    gets lambda_W m_j exactly. `floor` (per group, or None) bounds a_g from below."""
+    net, m = cfg.network, ca.DM(np.asarray(inertia, float))
+    d = ca.DM(np.asarray(u_scale, float))
+    parts, k, g = [], 0, 0
+    for name, n in net.sizes().items():
+        jg = ca.diag(d) @ jac[:, k : k + n]
+        lam = cfg.rates[name[0] if name[0] in "bc" else name]
+        if name == "W":
+            nl = net.nodes[-1]
+            for col in range(N_OUT):
+                a = ca.sumsqr(jg[col, col * nl : (col + 1) * nl]) / m[col]
+                a = a if floor is None else ca.fmax(a, floor[g])
+                parts.append(ca.repmat(lam / a, nl, 1))
+                g += 1
+        else:
+            a = ca.mmax(ca.sum2(jg**2) / m)
+            a = a if floor is None else ca.fmax(a, floor[g])
+            parts.append(ca.repmat(lam / a, n, 1))
+            g += 1
+        k += n
+    return ca.vertcat(*parts)
+
+
+def initial_actions(cfg: NetworkConfig, u_scale, inertia) -> np.ndarray:
+    """a_g of `group_gains` at the initial parameters, X = 0 and a unit feedback Y = 1 (at Y = 0
+    the W_n part would vanish): one per W column, then one per inner group."""
+    f = estimator_function(cfg)
+    jac = np.asarray(f(np.zeros(N_IN), np.ones(N_OUT), cfg.theta0, np.zeros(N_OUT), u_scale)[2])
+    lam1 = NetworkConfig(
+        cfg.network, cfg.theta0, cfg.lower, cfg.upper, dict.fromkeys(cfg.rates, 1.0)
+    )
+    gains = np.asarray(group_gains(lam1, ca.DM(jac), u_scale, inertia), float).ravel()
+    out, k = [], 0
+    for name, n in cfg.network.sizes().items():
+        step = cfg.network.nodes[-1] if name == "W" else n
+        out += [1.0 / gains[i] for i in range(k, k + n, step)]
+        k += n
+    return np.array(out)
+
+
+def estimator_step(cfg: NetworkConfig, inertia, x, y_prev, theta, s, u_scale, dt):
+    """(dU_hat, Y, theta_next) of one sample (module docstring); CasADi expressions. Gamma is
+    re-normalised at every sample from the current Jacobian (`group_gains`), each a_g floored
+    at 1e-6 of its initial value."""
+    y_k, g_k, j_k = estimator_function(cfg)(x, y_prev, theta, s, u_scale)
+    floor = 1e-6 * initial_actions(cfg, u_scale, inertia)
+    gains = group_gains(cfg, j_k, u_scale, inertia, floor)
+    step = theta + dt * gains * g_k
     return u_scale * y_k, y_k, ca.fmin(ca.fmax(step, ca.DM(cfg.lower)), ca.DM(cfg.upper))
 
 
@@ -274,31 +335,7 @@ def output_scale(cfg: NetworkConfig, inertia: np.ndarray, accel: float) -> np.nd
 
 
 def adaptation_gains(cfg: NetworkConfig, u_scale: np.ndarray, inertia: np.ndarray) -> np.ndarray:
-    """Gamma's diagonal from the rates lambda_g (1/s^2) of the groups (see `rates`).
-
-    Adapting group g alone, dU_hat moves by T Gamma_g D J_g J_g^T D s per sample
-    (J_g = dY/dtheta_g at the initial parameters, X = 0 and a unit feedback Y_(k-1) = 1 (at Y = 0,
-    J_Wn vanishes),
-    D = diag(u_scale)): an integral action on s.
-    Gamma_g is set so that this action is lambda_g m_j on the axis it acts on most, the same
-    form as the SMC's integral gain Ki = lambda_i m_j; W's rate is set per output column, so
-    every axis gets exactly lambda_W m_j (Gamma stays a constant positive diagonal: eq. 6.22
-    holds with 1 / (2 k) replaced by Gamma^-1 / 2)."""
-    net = cfg.network
-    xs, ys, ts = ca.SX.sym("x", N_IN), ca.SX.sym("y", N_OUT), ca.SX.sym("theta", net.n_theta)
-    jac = ca.Function("J", [xs, ys, ts], [ca.jacobian(net.output(xs, ys, ts), ts)])
-    j = np.asarray(jac(np.zeros(N_IN), np.ones(N_OUT), cfg.theta0), float)
-    m = np.asarray(inertia, float)
-    gains, k = [], 0
-    for name, n in net.sizes().items():
-        jg = u_scale[:, None] * j[:, k : k + n]
-        group = name[0] if name[0] in "bc" else name
-        lam = cfg.rates[group]
-        if name == "W":  # column j of W drives output j only: per-column gains
-            col = np.sum(jg**2, axis=1)  # (D J J^T D)_jj, one W column each
-            gains.append(np.repeat(lam * m / np.maximum(col, 1e-300), net.nodes[-1]))
-        else:
-            action = np.max(np.sum(jg**2, axis=1) / m)
-            gains.append(np.full(n, lam / action if action > 0 else 0.0))
-        k += n
-    return np.concatenate(gains)
+    """Gamma's diagonal at the initial parameters (X = 0, Y = 1): `group_gains` there."""
+    f = estimator_function(cfg)
+    jac = np.asarray(f(np.zeros(N_IN), np.ones(N_OUT), cfg.theta0, np.zeros(N_OUT), u_scale)[2])
+    return np.asarray(group_gains(cfg, ca.DM(jac), u_scale, inertia), float).ravel()

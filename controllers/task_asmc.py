@@ -72,7 +72,7 @@ def make_task_asmc(
     dyn = dyn or ParallelDynamics()
     values = PARAMETERS.resolve(overrides, ts.base_defaults(dyn, overrides, hold_pose))
     inertia = ts.nominal_inertia(dyn, float(values["nominal_scale"][0]))
-    cfg, u_scale, gains = asmc.estimator_setup(kind, network, inertia, LAMBDA_NN)
+    cfg, u_scale, _ = asmc.estimator_setup(kind, network, inertia, LAMBDA_NN)
     state = state_layout(cfg)
     u, xi, p = INPUTS.symbol("u"), state.symbol("xi"), PARAMETERS.symbol("p")
     st, par = state.split(xi), PARAMETERS.split(p)
@@ -84,7 +84,7 @@ def make_task_asmc(
     tau_r = par["Kr"] * ts.sat(s / par["eps"])
     x = asmc.interleave(sv["e"], sv["e_dot"])
     du_hat, y, theta_next = estimator_step(
-        cfg, gains, x, st["y"], st["theta"], s, ca.DM(u_scale), par["dt"]
+        cfg, inertia, x, st["y"], st["theta"], s, ca.DM(u_scale), par["dt"]
     )
     u0 = ts.start_force(dyn, x_a, par["tau_hold"]) - tau_c - tau_r - du_hat
     started = st["started"] > 0.5

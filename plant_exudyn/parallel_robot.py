@@ -21,7 +21,7 @@ import numpy as np
 from afp_cell import builtin_pid as pid_gains
 from afp_cell.mandrel import YMandrel, check_fit
 from afp_cell.rss_geometry import RSSGeometry
-from afp_cell.rss_kinematics import check_crank_range
+from afp_cell.rss_kinematics import check_crank_range, inverse_jacobian
 from afp_cell.rss_statics import static_crank_torques
 from cosim.kind import Bound, OneOf, UnitKind, UnitRequest, option
 from cosim.time import to_s
@@ -194,6 +194,7 @@ class ParallelRobotUnit(Unit):
                 Port("pose_dot", 6, "", "time derivative of the pose vector [m/s, rad/s]"),
                 Port("stage", 1, "rad", "stage angle, unwrapped (multi-turn)"),
                 Port("mandrel_pose", 6, "", "mandrel (stage table) frame pose in the base frame"),
+                Port("dU_true", 6, "", "true lumped uncertainty in task space [N, N m] (_truth)"),
             ),
             parameters=(
                 Port("pose0", 6, "", "initial platform pose [m, rad]", home),
@@ -202,6 +203,7 @@ class ParallelRobotUnit(Unit):
                 Port("ki", 6, "N.m/(rad.s)", "joint PID integral gains", pid_gains.KI),
                 Port("kd", 6, "N.m.s/rad", "joint PID derivative gains", pid_gains.KD),
                 Port("stage_gains", 3, "", "stage PID kp, ki, kd", pid_gains.STAGE_GAINS),
+                Port("nominal_scale", 1, "", "dU_true relative to this x the true model", (0.8,)),
             ),
             feedthrough=False,
             kind="parallel_robot",
@@ -215,6 +217,8 @@ class ParallelRobotUnit(Unit):
             for p in desc.parameters
         }
         self.pose0, stage0 = par["pose0"], float(par["stage0"][0])
+        self._nominal_scale = float(par["nominal_scale"][0])
+        self._forces = np.zeros(N_COORDS)
         self.model = build_model(self.geometry, self.mandrel, self.pose0, stage0, self.layout)
         preload = np.zeros(6)
         if self.input_mode == "position":
@@ -286,7 +290,17 @@ class ParallelRobotUnit(Unit):
             "pose_dot": qd[POSE].copy(),
             "stage": q[STAGE : STAGE + 1].copy(),
             "mandrel_pose": mandrel,
+            "dU_true": self._truth(q),
         }
+
+    def _truth(self, q: np.ndarray) -> np.ndarray:
+        """The task-space lumped uncertainty (1 - k) (M' X_dd + C' X_d + G' + tau_f') of eq. 6.3
+        for a nominal model k x the true one, along the plant's own motion (no external
+        disturbance on this robot). By eq. 6.3 the bracket is the generalized force the cranks
+        put on the pose coordinates, F = J_inv(X)^T tau (virtual work, J_inv = dtheta/dX),
+        with the crank torques held over the step that led here."""
+        j_inv = inverse_jacobian(self.geometry, q[POSE], q[CRANKS])
+        return (1.0 - self._nominal_scale) * (j_inv.T @ self._forces[CRANKS])
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         return self._outputs

@@ -231,6 +231,7 @@ class SerialRobotUnit(Unit):
                 Port("ee_pose", 6, "", "flange F_es pose [m, rad], Z-Y-X Euler"),
                 Port("roller_pose", 6, "", "roller F_r pose [m, rad], Z-Y-X Euler"),
                 Port("limit_violation", 1, "", "1 if a joint is past its position/speed limit"),
+                Port("dU_true", 6, "N.m", "true lumped uncertainty dU of eq. 6.9 (see _truth)"),
             ),
             parameters=(
                 Port("q0", 6, "rad", "initial joint angles"),
@@ -239,6 +240,7 @@ class SerialRobotUnit(Unit):
                 Port("head_mass", 1, "kg", "AFP head mass", (p.head_mass,)),
                 Port("viscous", 6, "N.m.s/rad", "viscous friction Fv", tuple(p.viscous)),
                 Port("coulomb", 6, "N.m", "smoothed Coulomb friction Fc", tuple(p.coulomb)),
+                Port("nominal_scale", 1, "", "dU_true relative to this x the true model", (0.8,)),
             ),
             feedthrough=False,
             kind="exudyn.serial_robot",
@@ -265,6 +267,7 @@ class SerialRobotUnit(Unit):
         q_min, q_max = np.array(params.q_min), np.array(params.q_max)
         self._q_mid, self._q_half = 0.5 * (q_max + q_min), 0.5 * (q_max - q_min)
         self._qd_max = np.array(params.qd_max)
+        self._nominal_scale = float(values["nominal_scale"][0])
         self._outputs = None
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
@@ -312,7 +315,19 @@ class SerialRobotUnit(Unit):
             "ee_pose": np.concatenate([flange, angles]),
             "roller_pose": np.concatenate([roller, angles]),
             "limit_violation": np.array([1.0 if over else 0.0]),
+            "dU_true": self._truth(),
         }
+
+    def _truth(self) -> np.ndarray:
+        """dU = dM qdd + dC qd + dG + d tau_f + tau_d (eq. 6.9) along the plant's own motion,
+        for a nominal model k x the true one (dM = (1 - k) M, ...). Along the motion eq. 6.1
+        holds, M qdd + C qd + G + tau_f = tau - tau_d, with the torques held over the step that
+        led here, so dU = (1 - k) (tau - tau_d) + tau_d exactly. On the sliding surface
+        (s = s_dot = 0: qd_r = qd, qdd_r = qdd) this is eq. 6.9's dU, which the neural SMCs
+        estimate (eq. 6.18)."""
+        k = self._nominal_scale
+        tau, tau_d = self._inputs["tau"], self._inputs["tau_d"]
+        return (1.0 - k) * (tau - tau_d) + tau_d
 
     def end(self) -> None:
         if self._stepper is not None:

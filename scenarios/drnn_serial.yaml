@@ -9,7 +9,8 @@
 # layer sat(s / phi); the networks use the thesis' initial values (weights 1, widths 1.2,
 # centres 1.5, spread +-0.25 to break the nodes' symmetry) and the same adaptation rates
 # (controllers/asmc.py). The robot outputs the true lumped uncertainty dU of eq. 6.9 along
-# its motion (robot.dU_true) for the estimate's error.
+# its motion (robot.dU_true, relative to its nominal_scale 0.8): `estimate_error` is
+# dU - dU_hat (for the SMC, whose estimate is 0, dU itself).
 extends: serial_smc.yaml
 name: drnn_serial
 description: M-20iA, DRNN/RNN/RBF-ASMC vs SMC (section 6.6.1), sinusoid 0.5 rad/s, disturbance
@@ -19,7 +20,24 @@ units:
     controller: drnn_asmc
 
 record:
-  signals: [reference.y, robot.q, robot.qd, smc.tau, smc.s, smc.dU_hat, disturbance.y]
+  signals: [reference.y, robot.q, robot.qd, smc.tau, smc.s, smc.dU_hat, robot.dU_true,
+            disturbance.y]
+
+metrics:
+  estimate_error:
+    signal: robot.dU_true
+    minus: smc.dU_hat
+    window: [1 s]
+    stats: [rms]
+    unit: N.m
+    labels: [Joint 1, Joint 2, Joint 3, Joint 4, Joint 5, Joint 6]
+
+plots:
+  estimate:
+    signals: [robot.dU_true, smc.dU_hat]
+    title: Lumped uncertainty dU (eq. 6.9, from the plant) and its estimate (eq. 6.18)
+    ylabel: N m
+    labels: [Joint 1, Joint 2, Joint 3, Joint 4, Joint 5, Joint 6]
 
 compare:
   variants:
@@ -28,6 +46,9 @@ compare:
     RBF-ASMC: {units: {smc: {controller: rbf_asmc}}}
     SMC:
       units: {smc: {controller: smc}}
-      record: {signals: [reference.y, robot.q, robot.qd, smc.tau, smc.s, disturbance.y]}
-  tables: [joint_tracking, torque_rms]
+      record: {signals: [reference.y, robot.q, robot.qd, smc.tau, smc.s, robot.dU_true,
+                         disturbance.y]}
+      metrics: {estimate_error: {minus: null}}
+      plots: {estimate: null}
+  tables: [joint_tracking, torque_rms, estimate_error]
   plots: [joint_errors, joint_errors_converged]

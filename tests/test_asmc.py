@@ -46,7 +46,7 @@ def test_ad_gradient_equals_central_differences(kind):
     for _ in range(5):
         x, y, theta = random_point(cfg, rng)
         s = rng.uniform(-1.0, 1.0, N_OUT)
-        _, grad = f(x, y, theta, s, u_scale)
+        _, grad, _ = f(x, y, theta, s, u_scale)
         grad = np.asarray(grad, float).ravel()
 
         def loss(th, x=x, y=y, s=s):
@@ -62,21 +62,10 @@ def test_ad_gradient_equals_central_differences(kind):
         assert np.all(np.abs(grad[: cfg.network.sizes()["W"]]) > 0)  # W's part is never 0
 
 
-def numpy_drnn_step(cfg, gains, u_scale, dyn, u, xi, par):
-    """One DRNN-ASMC step written out in numpy (forward pass of eqs. 6.12-6.18, the gradients
-    of eq. 6.23 by hand, adaptation 6.30 on the estimates, law 6.20). The nominal model terms
-    M0, C0, G0, tau_f0 are numbers from controllers/serial_dynamics.py (tested against the
-    plant elsewhere); everything of the ASMC itself is independent of CasADi here."""
+def numpy_network(cfg, x, y_prev, theta):
+    """Forward pass of eqs. 6.12-6.17 and a reverse pass: (Y, G_L, grad(a)) where grad(a) is
+    the gradient of a^T Y by theta (dG/db = G r^2 / b^3, dG/dc = G (g - c) / b^2, by hand)."""
     n = cfg.network.nodes
-    q_d, qd_d, qdd_d, q, qd = u.reshape(5, 6)
-    e, e_dot = q_d - q, qd_d - qd
-    s = e_dot + par["zeta"] * e
-    qd_r, qdd_r = qd_d + par["zeta"] * e, qdd_d + par["zeta"] * e_dot
-    m, c = np.array(dyn.M(q)), np.array(dyn.C(q, qd))
-    g0, f0 = np.array(dyn.G(q)).ravel(), np.array(dyn.friction(qd)).ravel()
-    tau_n = par["nominal_scale"] * (m @ qdd_r + c @ qd_r + g0 + f0)
-    x = np.ravel(np.column_stack([e, e_dot]))
-    integral, y_prev, theta = xi[:6], xi[6:12], xi[12:]
     parts, k = {}, 0
     for name, size in cfg.network.sizes().items():
         parts[name] = theta[k : k + size]
@@ -94,18 +83,70 @@ def numpy_drnn_step(cfg, gains, u_scale, dyn, u, xi, par):
         r2s.append(r2)
         prev = ni
     w = parts["W"].reshape(n[-1], N_OUT, order="F")
-    y = w.T @ g[-1]
-    a = s * u_scale
-    grads = {"W": np.outer(g[-1], a).ravel(order="F")}
-    delta = w @ a
-    for i in reversed(range(len(n))):
-        b, gi = parts[f"b{i + 1}"], g[i + 1]
-        grads[f"b{i + 1}"] = delta * gi * r2s[i] / b**3
-        grads[f"c{i + 1}"] = ((delta * gi / b**2)[:, None] * diffs[i]).ravel(order="F")
-        delta = -np.sum((delta * gi / b**2)[:, None] * diffs[i], axis=0)
-    grads["Wn"] = np.outer(delta, y_prev).ravel(order="F")
-    grad = np.concatenate([grads[name] for name in cfg.network.sizes()])
-    theta_next = np.clip(theta + par["dt"] * gains * grad, cfg.lower, cfg.upper)
+
+    def grad(a):
+        grads = {"W": np.outer(g[-1], a).ravel(order="F")}
+        delta = w @ a
+        for i in reversed(range(len(n))):
+            b, gi = parts[f"b{i + 1}"], g[i + 1]
+            grads[f"b{i + 1}"] = delta * gi * r2s[i] / b**3
+            grads[f"c{i + 1}"] = ((delta * gi / b**2)[:, None] * diffs[i]).ravel(order="F")
+            delta = -np.sum((delta * gi / b**2)[:, None] * diffs[i], axis=0)
+        grads["Wn"] = np.outer(delta, y_prev).ravel(order="F")
+        return np.concatenate([grads[name] for name in cfg.network.sizes()])
+
+    return w.T @ g[-1], grad
+
+
+def numpy_actions(cfg, jac, u_scale, m):
+    """a_g of each rate group: per W column (D J J^T D)_jj / m_j, else max_j of it."""
+    out, k = [], 0
+    for name, size in cfg.network.sizes().items():
+        jg = u_scale[:, None] * jac[:, k : k + size]
+        if name == "W":
+            nl = cfg.network.nodes[-1]
+            out += [np.sum(jg[c, c * nl : (c + 1) * nl] ** 2) / m[c] for c in range(N_OUT)]
+        else:
+            out.append(np.max(np.sum(jg**2, axis=1) / m))
+        k += size
+    return np.array(out)
+
+
+def numpy_gains(cfg, actions):
+    parts = []
+    for name, size in cfg.network.sizes().items():
+        lam = cfg.rates[name[0] if name[0] in "bc" else name]
+        if name == "W":
+            parts += [np.full(cfg.network.nodes[-1], lam / a) for a in actions[:N_OUT]]
+            actions = actions[N_OUT:]
+        else:
+            parts.append(np.full(size, lam / actions[0]))
+            actions = actions[1:]
+    return np.concatenate(parts)
+
+
+def numpy_drnn_step(cfg, u_scale, m, dyn, u, xi, par):
+    """One DRNN-ASMC step written out in numpy (network, gradients of eq. 6.23 by hand,
+    adaptation 6.30 on the estimates with the per-group normalised rates, law 6.20). The nominal
+    model terms M0, C0, G0, tau_f0 are numbers from controllers/serial_dynamics.py (tested
+    against the plant elsewhere); everything of the ASMC itself is independent of CasADi."""
+    q_d, qd_d, qdd_d, q, qd = u.reshape(5, 6)
+    e, e_dot = q_d - q, qd_d - qd
+    s = e_dot + par["zeta"] * e
+    qd_r, qdd_r = qd_d + par["zeta"] * e, qdd_d + par["zeta"] * e_dot
+    mm, c = np.array(dyn.M(q)), np.array(dyn.C(q, qd))
+    g0, f0 = np.array(dyn.G(q)).ravel(), np.array(dyn.friction(qd)).ravel()
+    tau_n = par["nominal_scale"] * (mm @ qdd_r + c @ qd_r + g0 + f0)
+    x = np.ravel(np.column_stack([e, e_dot]))
+    integral, y_prev, theta = xi[:6], xi[6:12], xi[12:]
+    y, grad = numpy_network(cfg, x, y_prev, theta)
+    jac = np.array([grad(row) for row in np.eye(N_OUT)])
+    _, grad0 = numpy_network(cfg, np.zeros(N_IN), np.ones(N_OUT), cfg.theta0)
+    jac0 = np.array([grad0(row) for row in np.eye(N_OUT)])
+    floor = 1e-6 * numpy_actions(cfg, jac0, u_scale, m)
+    actions = np.maximum(numpy_actions(cfg, jac, u_scale, m), floor)
+    gains = numpy_gains(cfg, actions)
+    theta_next = np.clip(theta + par["dt"] * gains * grad(s * u_scale), cfg.lower, cfg.upper)
     du_hat = u_scale * y
     sw = np.clip(s / par["phi"], -1.0, 1.0)
     tau = tau_n + du_hat + par["Ks"] * s + par["Ki"] * integral + par["Kr"] * sw
@@ -119,7 +160,7 @@ def test_numpy_transcription_of_a_drnn_step_equals_casadi():
     step = asmc.make_drnn_asmc(params)
     dyn = SerialDynamics(params)
     inertia = 0.8 * np.diag(np.asarray(dyn.M(np.zeros(6)), float))
-    cfg, u_scale, gains = asmc.estimator_setup("drnn", None, inertia, asmc.LAMBDA_NN)
+    cfg, u_scale, _ = asmc.estimator_setup("drnn", None, inertia, asmc.LAMBDA_NN)
     par = {p.name: np.array(p.start_value()) for p in step.parameters}
     par = {k: (v[0] if v.size == 1 else v) for k, v in par.items()}
     rng = np.random.default_rng(3)
@@ -132,7 +173,7 @@ def test_numpy_transcription_of_a_drnn_step_equals_casadi():
         )
         xi[12:] += np.where(np.arange(xi.size - 12) >= xi.size - 12 - 72, 5e-4, 0.0)
         y_ca, xn_ca = step.evaluate(u, xi, step.default_parameters())
-        y_np, xn_np = numpy_drnn_step(cfg, gains, u_scale, dyn, u, xi, par)
+        y_np, xn_np = numpy_drnn_step(cfg, u_scale, inertia, dyn, u, xi, par)
         np.testing.assert_allclose(y_np, y_ca, rtol=1e-12, atol=1e-12 * np.max(np.abs(y_ca)))
         np.testing.assert_allclose(xn_np, xn_ca, rtol=1e-12, atol=1e-12)
         assert np.any(np.abs(xn_ca[12:] - xi[12:]) > 0)  # the step did adapt
