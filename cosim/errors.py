@@ -1,10 +1,20 @@
 """One exception tree for the whole toolkit, so callers can catch at the depth they need.
 
 CosimError                 anything the toolkit raises on purpose
++-- UsageError             a command-line argument is wrong (exit code 2)
 +-- ScenarioError          a scenario file is wrong; lists every problem with its key path
++-- WiringError            a system cannot be built or run as given (unknown port, bad stop)
+|   +-- PortError          no port of that name (also a LookupError)
+|   +-- AlgebraicLoopError (cosim.algorithms.ordering) a loop of feedthrough units, no delay
 +-- UnitError              a unit failed while running; names the unit, the time and the cause
++-- ObserverError          an observer failed (not a unit): names the observer, time, cause
+|   +-- RecorderError      the results could not be written (disk full, file size limit)
++-- ResultsError           the results folder is unusable (locked by another run, unsafe name)
++-- RunStopped             the run was stopped from outside (SIGINT, SIGTERM): `status` says how
 +-- BuildError             an FMU (or its C code) could not be generated, compiled or packed
 +-- LinkError              a link between partitions failed (lost peer, timeout)
+
+Any other exception escaping the toolkit is a bug, and the CLI shows its traceback as such.
 """
 
 from __future__ import annotations
@@ -43,6 +53,21 @@ class ScenarioError(CosimError):
         super().__init__("\n".join(lines))
 
 
+class UsageError(CosimError):
+    """A command-line argument is wrong: `--stop 2x`, an unknown variant, `--option x`."""
+
+
+class WiringError(CosimError, ValueError):
+    """A system cannot be built or run as given.
+
+    Examples: a connection to an unknown port, a stop time a plant's period does not divide.
+    """
+
+
+class PortError(WiringError, LookupError):
+    """No port of that name on a unit (the message lists the known ones)."""
+
+
 class UnitError(CosimError):
     """A unit failed during a run. The unit is broken; the master stops and ends all units.
 
@@ -56,6 +81,38 @@ class UnitError(CosimError):
         self.time_s = time_s
         self.cause = cause
         super().__init__(f"unit '{unit}' failed at t = {time_s:.9g} s: {cause}")
+
+
+class ObserverError(CosimError):
+    """An observer (recorder, progress, pacer) failed: the units are not to blame.
+
+    `observer` names it, `time_s` is the instant it was observing, `cause` the original error.
+    """
+
+    def __init__(self, observer: str, time_s: float, cause: BaseException | str):
+        self.observer = observer
+        self.time_s = time_s
+        self.cause = cause
+        super().__init__(f"{observer} failed at t = {time_s:.9g} s: {cause}")
+
+
+class RecorderError(ObserverError):
+    """The results could not be written: disk full (ENOSPC), file size limit (EFBIG), I/O."""
+
+
+class ResultsError(CosimError):
+    """The results folder cannot be used: another run holds its lock, a name would escape it,
+    a file in it is a symlink."""
+
+
+class RunStopped(CosimError):
+    """The run was stopped from outside. `status` is the manifest's final state for it:
+    'interrupted' (SIGINT, Ctrl-C) or 'terminated' (SIGTERM, SIGHUP)."""
+
+    def __init__(self, status: str, signal_name: str):
+        self.status = status
+        self.signal_name = signal_name
+        super().__init__(f"{status} by {signal_name}")
 
 
 class BuildError(CosimError):

@@ -1,64 +1,43 @@
-"""The master: owns the units and the integer timeline, steps every unit at its own period.
+"""The execution: owns the timeline, the observers and the error policy (libcosim's `execution`).
 
-Multi-rate and deterministic: each unit steps at start + k * period (integer nanoseconds). At an
-instant, the units due step in `step_order` (Gauss-Seidel). Inputs are sample-and-hold: a unit
-reads, for each connected input, the source's value valid at that instant:
+How units are stepped and what they read is the algorithm's business (cosim.algorithms; the
+multi-rate Gauss-Seidel scheduler by default); the execution drives it from start to stop:
 
-- a feedthrough source that stepped at t0 <= t holds the value computed at t0;
-- a source without feedthrough that already advanced past t (its step crossed t) provides its
-  previous value, the one at its last time <= t (never a value from the future);
-- a `delay` connection from a feedthrough source reads the value from before the instant.
+    initialise (algorithm) -> observers start -> {step the instant; observers see it}* until
+    the stop -> the stop instant: feedthrough units evaluated AT the stop, observers see it ->
+    every unit ended, every observer finished (also after a failure or an interrupt).
 
-Observers (recorders, progress) see every instant after the units stepped. A unit that raises
-stops the run: every unit's `end()` is called, observers are closed (what was written stays
-readable), and a UnitError names the unit, the time and the cause.
+Rows are consistent: every value an observer reads at t is the value valid at t, for every
+unit, the stop instant included. Error policy: a unit that raises stops the run with a UnitError
+naming it, the time and the cause; an observer that raises stops it with an ObserverError naming
+the observer (a full disk is the recorder's failure, not a unit's). What was recorded stays.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
-from cosim.algorithms.ordering import step_order
-from cosim.errors import UnitError
-from cosim.system import SystemStructure, UnitEntry
+from cosim.algorithms.base import Algorithm
+from cosim.algorithms.gauss_seidel import GaussSeidel
+from cosim.errors import CosimError, ObserverError, UnitError, WiringError
+from cosim.system import SystemStructure
 from cosim.time import to_s
 
 
 class Observer(Protocol):
-    """Reads the system at instants; never writes. Lifecycle: start -> observe* -> finish."""
+    """Reads the system at instants; never writes. Lifecycle: start -> observe* -> finish.
+
+    An observer may set `name` (used in ObserverError messages); it raises CosimError subclasses
+    on purpose (a recorder stopping a run on a non-finite output raises UnitError for it)."""
 
     def start(self, execution: Execution) -> None: ...
 
     def observe(self, t_ns: int, execution: Execution) -> None: ...
 
     def finish(self, execution: Execution, error: BaseException | None) -> None: ...
-
-
-@dataclass
-class _Slot:
-    """Run-time bookkeeping of one unit: held outputs with the time they are valid at."""
-
-    name: str
-    entry: UnitEntry
-    next_ns: int
-    outputs: dict[str, np.ndarray] = field(default_factory=dict)
-    out_time: int = 0
-    prev_outputs: dict[str, np.ndarray] = field(default_factory=dict)
-    sources: list[tuple[str, _Slot, str, bool]] = field(default_factory=list)
-    steps: int = 0
-    feedthrough: bool = True
-    period_ns: int = 0
-
-    def value(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
-        if self.out_time > t_ns:  # stepped past t (no feedthrough): its value at t is the last
-            return self.prev_outputs[port]
-        if delayed and self.feedthrough and self.out_time == t_ns and self.steps:
-            return self.prev_outputs[port]
-        return self.outputs[port]
 
 
 class Execution:
@@ -71,115 +50,111 @@ class Execution:
         stop_ns: int,
         observers: Sequence[Observer] = (),
         on_instant: Callable[[int], None] | None = None,
+        algorithm: Algorithm | None = None,
     ):
         if stop_ns <= start_ns:
-            raise ValueError("stop time must be after start time")
+            raise WiringError("stop time must be after start time")
         self.system = system
         self.start_ns = start_ns
         self.stop_ns = stop_ns
         self.observers = list(observers)
         self.on_instant = on_instant
-        self.order = step_order(system)
-        self.now_ns = start_ns
-        self._slots = {
-            n: _Slot(n, e, start_ns, feedthrough=e.description.feedthrough, period_ns=e.period_ns)
-            for n in self.order
-            for e in (system.units[n],)
-        }
+        self.algorithm = algorithm if algorithm is not None else GaussSeidel()
+        for name, entry in system.units.items():
+            self.algorithm.add_unit(name, entry)
         for c in system.connections:
-            self._slots[c.dst].sources.append((c.dst_port, self._slots[c.src], c.src_port, c.delay))
+            self.algorithm.connect(c)
+        problems = self.algorithm.check_stop(start_ns, stop_ns)
+        if problems:
+            raise WiringError("; ".join(problems))
+        self.now_ns = start_ns
+        self._next_ns = start_ns
+        self._stopped = False
+        self._started: list[Observer] = []
 
     # -- reading (observers) -------------------------------------------------------------
     def value(self, unit: str, port: str) -> np.ndarray:
         """The value of an output valid at the current instant."""
-        return self._slots[unit].value(port, self.now_ns, False)
+        return self.algorithm.value(unit, port, self.now_ns)
 
     def step_counts(self) -> dict[str, int]:
-        return {n: s.steps for n, s in self._slots.items()}
+        return self.algorithm.step_counts()
 
     # -- running -------------------------------------------------------------------------
     def run(self) -> None:
         """Initialise every unit, step to the stop time, end every unit (also on failure)."""
-        started: list[_Slot] = []
         error: BaseException | None = None
         try:
-            for slot in self._slots.values():
-                started.append(slot)
-                self._guard(slot, self.start_ns, self._initialize, slot)
-            for obs in self.observers:
-                obs.start(self)
-            self._loop()
+            self.start()
+            self.advance_to(self.stop_ns)
         except BaseException as e:  # KeyboardInterrupt too: observers must close cleanly
             error = e
             raise
         finally:
-            for slot in started:
-                try:
-                    slot.entry.unit.end()
-                except Exception:  # end() must not raise; never mask the first error
-                    pass
-            for obs in self.observers:
-                obs.finish(self, error)
+            self.close(error)
 
-    def _initialize(self, slot: _Slot) -> None:
-        entry = slot.entry
-        entry.unit.setup(entry.parameters, self.start_ns)
-        if entry.initial_inputs:
-            entry.unit.set_inputs(entry.initial_inputs)
-        entry.unit.start()
-        slot.outputs = entry.unit.get_outputs()
-        slot.prev_outputs = slot.outputs
-        slot.out_time = self.start_ns
+    def start(self) -> None:
+        """Initialise the units (values propagated), then start the observers."""
+        self.algorithm.initialize(self.start_ns)
+        self._next_ns = self.start_ns
+        for obs in self.observers:
+            self._notify(obs, obs.start, self)
+            self._started.append(obs)
 
-    def _loop(self) -> None:
-        slots = [self._slots[n] for n in self.order]
-        observers = self.observers
-        t = self.start_ns
-        slot = slots[0]
+    def advance_to(self, t_ns: int) -> None:
+        """Step every instant before t_ns (and the stop instant if t_ns is the stop)."""
+        algorithm, t = self.algorithm, self._next_ns
+        end = min(t_ns, self.stop_ns)
+        while t < end:
+            self.now_ns = t
+            algorithm.step(t)
+            self._observe(t)
+            t = self._next_ns = algorithm.next_time()
+        if t_ns >= self.stop_ns and not self._stopped:
+            self.now_ns = self.stop_ns
+            algorithm.step(self.stop_ns, final=True)
+            self._observe(self.stop_ns)
+            self._stopped = True
+
+    def close(self, error: BaseException | None = None) -> None:
+        """End every unit, finish every started observer; an observer's failure to finish
+        is raised unless the run already failed (the first error is the one that matters)."""
+        self.algorithm.end()
+        finish_error = None
+        for obs in self._started:
+            try:
+                self._notify(obs, obs.finish, self, error)
+            except CosimError as e:
+                finish_error = finish_error or e
+        self._started.clear()
+        if error is None and finish_error is not None:
+            raise finish_error
+
+    def _observe(self, t: int) -> None:
+        for obs in self.observers:
+            self._notify(obs, obs.observe, t, self)
+        if self.on_instant is not None:
+            self.on_instant(t)
+
+    def _notify(self, obs: Observer, method: Callable[..., None], *args: Any) -> None:
         try:
-            while t < self.stop_ns:
-                self.now_ns = t
-                for slot in slots:
-                    if slot.next_ns == t:
-                        self._step(slot, t)
-                for obs in observers:
-                    obs.observe(t, self)
-                if self.on_instant is not None:
-                    self.on_instant(t)
-                t = min([s.next_ns for s in slots])
-        except UnitError:
-            raise
-        except Exception as e:  # the unit that was stepping at t failed
-            raise UnitError(slot.name, to_s(t), f"{type(e).__name__}: {e}") from e
-        self.now_ns = self.stop_ns
-        for obs in observers:
-            obs.observe(self.stop_ns, self)
-
-    def _step(self, slot: _Slot, t: int) -> None:
-        unit = slot.entry.unit
-        if slot.sources:
-            values = {}
-            for dst, src, port, delayed in slot.sources:
-                if src.out_time > t or (delayed and src.out_time == t and src.feedthrough):
-                    values[dst] = src.prev_outputs[port]
-                else:
-                    values[dst] = src.outputs[port]
-            unit.set_inputs(values)
-        dt = slot.period_ns
-        unit.do_step(t, dt)
-        slot.prev_outputs = slot.outputs
-        slot.outputs = unit.get_outputs()
-        slot.out_time = t if slot.feedthrough else t + dt
-        slot.steps += 1
-        slot.next_ns = t + dt
-
-    def _guard(self, slot: _Slot, t: int, fn: Callable, *args) -> None:
-        try:
-            fn(*args)
-        except UnitError:
+            method(*args)
+        except CosimError:
             raise
         except Exception as e:
-            raise UnitError(slot.name, to_s(t), f"{type(e).__name__}: {e}") from e
+            name = getattr(obs, "name", None) or type(obs).__name__
+            raise ObserverError(name, to_s(self.now_ns), f"{type(e).__name__}: {e}") from e
+
+    # -- whole-system state ----------------------------------------------------------------
+    def save_state(self) -> Any:
+        """Snapshot of every unit and of the timeline (UnitError if a unit cannot save)."""
+        return self.now_ns, self._next_ns, self.algorithm.save_state()
+
+    def restore_state(self, state: Any) -> None:
+        """Back to a snapshot of this execution; stepping continues from there."""
+        self.now_ns, self._next_ns, inner = state
+        self._stopped = False
+        self.algorithm.restore_state(inner)
 
     def fail(self, unit: str, cause: str) -> None:
         """Observers call this to stop the run on a unit's behalf (e.g. a non-finite output)."""

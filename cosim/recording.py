@@ -12,24 +12,25 @@ from __future__ import annotations
 
 import csv
 import io
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from cosim.errors import CosimError
+from cosim.portnames import element_names, group_names
+
 # Recorded instants are integer nanoseconds (cosim.time); two times closer than half a
 # nanosecond are the same instant, so window bounds are compared with this tolerance.
 TIME_TOLERANCE_S = 0.5e-9
 
-_INDEXED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
+
+class UnknownSignalError(CosimError, LookupError):
+    """A signal name that is not in the recording (the message lists the known ones)."""
 
 
-class UnknownSignalError(KeyError, ValueError):
-    """A signal name that is not in the recording (both a KeyError and a ValueError)."""
-
-    def __str__(self) -> str:  # KeyError would quote the whole message
-        return str(self.args[0]) if self.args else ""
+class CsvFormatError(CosimError, ValueError):
+    """A time-series file that is not in the recorder's layout (names the file and line)."""
 
 
 @dataclass
@@ -98,41 +99,18 @@ def difference(rec: Recording, signal: str, minus: str) -> np.ndarray:
 
 def column_names(name: str, size: int) -> list[str]:
     """CSV columns of a port: ("robot.q", 6) -> robot.q[1]..robot.q[6]; size 1 -> [name]."""
-    if size < 1:
-        raise ValueError(f"port {name!r}: size must be >= 1, got {size}")
-    if size == 1:
-        return [name]
-    return [f"{name}[{i}]" for i in range(1, size + 1)]
+    return element_names(name, size)
 
 
 def parse_header(columns: list[str]) -> list[tuple[str, int]]:
     """Header columns after ``time`` -> [(signal name, size)], checking indices run 1..n."""
-    groups: list[tuple[str, int]] = []
-    seen: set[str] = set()
-    i = 0
-    while i < len(columns):
-        match = _INDEXED.match(columns[i])
-        if match is None:
-            base, size = columns[i], 1
-        else:
-            base = match["base"]
-            size = 0
-            while i + size < len(columns) and columns[i + size] == f"{base}[{size + 1}]":
-                size += 1
-            if size == 0:
-                raise ValueError(f"column {columns[i]!r}: vector indices must start at [1]")
-        if not base or base in seen:
-            raise ValueError(f"column {columns[i]!r}: empty or repeated signal name")
-        seen.add(base)
-        groups.append((base, size))
-        i += size
-    return groups
+    return group_names(columns)
 
 
 def read_csv(path: str | Path) -> Recording:
     """Read a recorded time series; an incomplete (unterminated) last line is dropped.
 
-    Raises ValueError if the header does not start with ``time``, if its columns are malformed,
+    Raises CsvFormatError if the header does not start with ``time``, if its columns are malformed,
     or if a complete row has the wrong number of fields or a field that is not a number.
     """
     text = Path(path).read_text(encoding="utf-8")
@@ -140,12 +118,15 @@ def read_csv(path: str | Path) -> Recording:
     # The final element is "" for a newline-terminated file, or the cut-off last row.
     lines = lines[:-1]
     if not lines:
-        raise ValueError(f"{path}: no complete header line")
+        raise CsvFormatError(f"{path}: no complete header line")
     header = next(csv.reader(io.StringIO(lines[0])))
     header = [h.strip() for h in header]
     if not header or header[0] != "time":
-        raise ValueError(f"{path}: first column must be 'time', got {header[:1]}")
-    groups = parse_header(header[1:])
+        raise CsvFormatError(f"{path}: first column must be 'time', got {header[:1]}")
+    try:
+        groups = parse_header(header[1:])
+    except ValueError as e:
+        raise CsvFormatError(f"{path}: {e}") from None
     rows = [line for line in lines[1:] if line.strip()]
     data = _parse_rows(path, rows, len(header))
     signals: dict[str, np.ndarray] = {}
@@ -169,11 +150,11 @@ def _parse_rows(path: str | Path, rows: list[str], width: int) -> np.ndarray:
     for k, line in enumerate(rows):
         fields = line.split(",")
         if len(fields) != width:
-            raise ValueError(f"{path}: line {k + 2} has {len(fields)} fields, expected {width}")
+            raise CsvFormatError(f"{path}: line {k + 2} has {len(fields)} fields, expected {width}")
         try:
             data[k] = [float(f) for f in fields]
         except ValueError as exc:
-            raise ValueError(f"{path}: line {k + 2}: {exc}") from None
+            raise CsvFormatError(f"{path}: line {k + 2}: {exc}") from None
     return data
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from cosim.errors import PortError, WiringError
 from cosim.unit import Unit, UnitDescription
 
 
@@ -47,19 +48,19 @@ class SystemStructure:
 
     def add(self, unit: Unit, period_ns: int, **kwargs) -> UnitEntry:
         if unit.name in self.units:
-            raise ValueError(f"duplicate unit name {unit.name!r}")
+            raise WiringError(f"duplicate unit name {unit.name!r}")
         if period_ns <= 0:
-            raise ValueError(f"unit {unit.name!r}: period must be > 0")
+            raise WiringError(f"unit {unit.name!r}: period must be > 0")
         entry = UnitEntry(unit, period_ns, unit.describe(), **kwargs)
         self.units[unit.name] = entry
         return entry
 
     def connect(self, src: str, src_port: str, dst: str, dst_port: str, delay: bool = False):
-        """Add a connection after checking names and sizes (ValueError says what is wrong)."""
+        """Add a connection after checking names and sizes (WiringError says what is wrong)."""
         conn = Connection(src, src_port, dst, dst_port, delay)
         problems = check_connection(self, conn)
         if problems:
-            raise ValueError("; ".join(problems))
+            raise WiringError("; ".join(problems))
         self.connections.append(conn)
         return conn
 
@@ -77,11 +78,11 @@ def check_connection(system: SystemStructure, conn: Connection) -> list[str]:
         return problems
     try:
         out = src.description.output(conn.src_port)
-    except KeyError as e:
+    except PortError as e:
         problems.append(f"unit {conn.src!r}: {e.args[0]}")
     try:
         inp = dst.description.input(conn.dst_port)
-    except KeyError as e:
+    except PortError as e:
         problems.append(f"unit {conn.dst!r}: {e.args[0]}")
     if not problems and out.size != inp.size:
         problems.append(

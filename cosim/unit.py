@@ -40,6 +40,8 @@ from typing import Any
 
 import numpy as np
 
+from cosim.errors import PortError
+
 
 @dataclass(frozen=True)
 class Port:
@@ -85,7 +87,7 @@ def _find(ports: tuple[Port, ...], name: str, what: str) -> Port:
         if p.name == name:
             return p
     known = ", ".join(p.name for p in ports) or "none"
-    raise KeyError(f"no {what} named {name!r} (known: {known})")
+    raise PortError(f"no {what} named {name!r} (known: {known})")
 
 
 class Unit(ABC):

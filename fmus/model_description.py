@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 from controllers.spec import StepFunction
+from cosim.portnames import element_names
 from cosim.unit import Port
 
 GENERATION_TOOL = "afp-cosim fmus"
@@ -63,9 +64,7 @@ class Variable:
 
 def scalar_names(port: Port) -> list[str]:
     """`tau` of size 6 -> tau[1] .. tau[6]; a size-1 port keeps its name."""
-    if port.size == 1:
-        return [port.name]
-    return [f"{port.name}[{i + 1}]" for i in range(port.size)]
+    return element_names(port.name, port.size)
 
 
 def variables(step: StepFunction) -> list[Variable]:

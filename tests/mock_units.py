@@ -32,6 +32,8 @@ class MockUnit(Unit):
         self.fail_at = fail_at
         self.log: list[tuple[float, float, dict[str, np.ndarray]]] = []
         self.ended = False
+        self.started_with: dict[str, np.ndarray] | None = None  # inputs seen by start()
+        self._start_s = 0.0
         self._u: dict[str, np.ndarray] = {}
         self._y: dict[str, np.ndarray] = {}
 
@@ -44,11 +46,19 @@ class MockUnit(Unit):
         )
 
     def setup(self, parameters, start_ns: int) -> None:
+        self._start_s = start_ns / 1e9
         self._u = {k: np.zeros(n) for k, n in self.in_sizes.items()}
         self._y = self.fn(start_ns / 1e9, self._u)
 
     def set_inputs(self, values) -> None:
         self._u.update({k: np.array(v, float) for k, v in values.items()})
+
+    def start(self) -> None:
+        """Feedthrough: outputs at the start time from the inputs at start (an FMU computing
+        its outputs in initialisation mode); no feedthrough: the state decides, unchanged."""
+        self.started_with = {k: v.copy() for k, v in self._u.items()}
+        if self.feedthrough:
+            self._y = self.fn(self._start_s, self._u)
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         t, dt = t_ns / 1e9, dt_ns / 1e9

@@ -43,7 +43,8 @@ def test_multi_rate_instants_and_inputs():
         last_ms = np.floor(t * 1000 + 1e-9) / 1000  # last 1 ms grid instant <= t
         assert u["a"][0] == pytest.approx(last_ms, abs=1e-12)
         assert u["b"][0] == pytest.approx(last_ms, abs=1e-12)
-    assert len(clock.log) == 200 and len(plant.log) == 200
+    # the clock (feedthrough) is also evaluated at the stop instant, the plant never steps past it
+    assert len(clock.log) == 201 and len(plant.log) == 200
     assert clock.ended and plant.ended and sensor.ended
 
 
@@ -71,10 +72,12 @@ def test_gauss_seidel_controller_before_plant():
     assert step_order(system) == ["ctrl", "plant"]
     Execution(system, 0, 10 * MS).run()
     expected_x = 1.0
-    for (_, _, cu), (_, _, pu) in zip(ctrl.log, plant.log, strict=True):
+    assert len(ctrl.log) == len(plant.log) + 1  # the controller is evaluated at the stop too
+    for (_, _, cu), (_, _, pu) in zip(ctrl.log, plant.log, strict=False):
         assert cu["x"][0] == expected_x  # controller saw x(t)
         assert pu["u"][0] == 2 * expected_x  # plant saw u(t) of the same instant
         expected_x += 2 * expected_x * 0.001
+    assert ctrl.log[-1][2]["x"][0] == expected_x  # at the stop: x(t_stop)
 
 
 def test_algebraic_loop_is_named_and_delay_breaks_it():
@@ -104,7 +107,7 @@ def test_delay_connection_reads_previous_instant():
     system.connect("src", "y", "dst", "u", delay=True)
     Execution(system, 0, 5 * MS).run()
     seen = [u["u"][0] for _, _, u in dst.log]
-    assert seen == pytest.approx([0.0, 0.0, 0.001, 0.002, 0.003])
+    assert seen == pytest.approx([0.0, 0.0, 0.001, 0.002, 0.003, 0.004])  # 5 ms: the stop
 
 
 def test_failing_unit_stops_run_and_keeps_the_record(tmp_path):
@@ -149,5 +152,5 @@ def test_recorder_is_bit_exact_and_deterministic(tmp_path):
     assert first == run(tmp_path / "b.csv")
     rec = read_csv(tmp_path / "a.csv")
     y = rec.signal("u.y")[:, 0]
-    assert np.array_equal(y[:-1], np.sin(1e3 * rec.time[:-1]) / 3.0)  # round trip is exact
-    assert rec.time[-1] == 0.05 and y[-1] == y[-2]  # at stop: the value held since 49 ms
+    assert np.array_equal(y, np.sin(1e3 * rec.time) / 3.0)  # round trip is exact
+    assert rec.time[-1] == 0.05 and y[-1] == np.sin(1e3 * 0.05) / 3.0  # the value AT the stop

@@ -8,10 +8,11 @@ among them is an algebraic loop and an error that names its units. Units without
 
 from __future__ import annotations
 
+from cosim.errors import WiringError
 from cosim.system import SystemStructure
 
 
-class AlgebraicLoopError(ValueError):
+class AlgebraicLoopError(WiringError, ValueError):
     """A cycle of non-delayed connections between feedthrough units."""
 
     def __init__(self, loop: list[str]):

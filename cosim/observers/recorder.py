@@ -2,23 +2,40 @@
 
 Header `time,<unit>.<port>[1],...` (FMI cross-check style; scalars without index). Values are
 written with Python's shortest round-trip repr, so a CSV read back is bit-identical and two runs
-of the same scenario give byte-identical files. Rows are buffered (512 rows or 1 s) and always
-written out when the run ends, also after a failure. Non-finite values stop the run, naming
-the unit.
+of the same scenario give byte-identical files. Rows are buffered (512 rows or 1 s) and written
+as whole rows with one `os.write` of complete lines each, so the file never ends mid-row when
+the process dies between writes; a hard kill (SIGKILL, power loss) loses at most the rows
+buffered since the last write: 512 rows or 1 s of wall time, whichever came first. A write that
+fails (disk full, file size limit) stops the run with a RecorderError naming the file; the rows
+written before stay readable. Non-finite values stop the run, naming the unit.
+
+The file is created with O_EXCL|O_NOFOLLOW: it never follows or overwrites a pre-placed link.
 """
 
 from __future__ import annotations
 
+import errno
 import math
+import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TextIO
 
 import numpy as np
 
+from cosim.errors import RecorderError
 from cosim.execution import Execution
-from cosim.time import NS_PER_S
+from cosim.portnames import element_names
+from cosim.time import NS_PER_S, to_s
+
+FLUSH_ROWS = 512
+FLUSH_S = 1.0
+
+_REASONS = {
+    errno.ENOSPC: "disk full",
+    errno.EFBIG: "file size limit reached",
+    errno.EDQUOT: "disk quota exceeded",
+}
 
 
 def format_time(t_ns: int) -> str:
@@ -32,57 +49,103 @@ def format_time(t_ns: int) -> str:
 class CsvRecorder:
     """Observer writing `signals` [(unit, port)] every `period_ns` to `path`."""
 
+    name = "recorder"
+
     def __init__(self, path: Path, signals: Sequence[tuple[str, str]], period_ns: int):
         self.path = Path(path)
         self.signals = list(signals)
         self.period_ns = period_ns
-        self.rows = 0
+        self.rows = 0  # rows handed to the operating system (complete lines on disk)
         self._next_ns = 0
-        self._file: TextIO | None = None
+        self._fd: int | None = None
         self._lines: list[str] = []
         self._last_flush = 0.0
+        self._t_ns = 0
 
     def header(self, execution: Execution) -> list[str]:
         cols = ["time"]
         for unit, port in self.signals:
             size = execution.system.units[unit].description.output(port).size
-            base = f"{unit}.{port}"
-            cols += [base] if size == 1 else [f"{base}[{i}]" for i in range(1, size + 1)]
+            cols += element_names(f"{unit}.{port}", size)
         return cols
 
     def start(self, execution: Execution) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "w", encoding="ascii", newline="\n")  # noqa: SIM115
-        self._file.write(",".join(self.header(execution)) + "\n")
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+        try:
+            self._fd = os.open(self.path, flags, 0o644)
+        except OSError as e:
+            raise self._error(e, "cannot create") from e
+        self._lines.append(",".join(self.header(execution)))
+        self._write()
         self._next_ns = execution.start_ns
         self._last_flush = time.monotonic()
 
     def observe(self, t_ns: int, execution: Execution) -> None:
         """Record at the first instant on or after each grid point, and always at the stop."""
-        if self._file is None or (t_ns < self._next_ns and t_ns != execution.stop_ns):
+        if self._fd is None or (t_ns < self._next_ns and t_ns != execution.stop_ns):
             return
+        self._t_ns = t_ns
         while self._next_ns <= t_ns:
             self._next_ns += self.period_ns
         parts = [execution.value(u, p) for u, p in self.signals]
         row = np.concatenate(parts).tolist() if parts else []
-        self._lines.append(format_time(t_ns) + "," + ",".join(map(repr, row)))
-        self.rows += 1
+        fields = [format_time(t_ns), *map(repr, row)]
+        self._lines.append(",".join(fields))
         if not all(map(math.isfinite, row)):
             self._flush()
             self._report_non_finite(execution, parts)
-        if len(self._lines) >= 512 or time.monotonic() - self._last_flush > 1.0:
+        if len(self._lines) >= FLUSH_ROWS or time.monotonic() - self._last_flush > FLUSH_S:
             self._flush()
 
     def _flush(self) -> None:
-        """Write the buffered rows (few large writes instead of one per row)."""
-        if not self._lines or self._file is None:
-            return
-        self._file.write("\n".join(self._lines) + "\n")
+        """Write the buffered rows as complete lines (header counted apart)."""
+        n = len(self._lines)
+        if n:
+            self._write()
+            self.rows += n
+            self._last_flush = time.monotonic()
+
+    def _write(self) -> None:
+        data = ("\n".join(self._lines) + "\n").encode("ascii")
         self._lines.clear()
-        now = time.monotonic()
-        if now - self._last_flush > 1.0:
-            self._file.flush()  # a crash or a kill leaves at most ~1 s of rows unwritten
-            self._last_flush = now
+        assert self._fd is not None
+        view = memoryview(data)
+        try:
+            while view:
+                written = os.write(self._fd, view)
+                view = view[written:]
+        except OSError as e:
+            if len(view) < len(data):  # part of a row reached the file: cut it off again
+                self._truncate()
+            raise self._error(e, "cannot write") from e
+
+    def _truncate(self) -> None:
+        """After a partial write: cut the file back to its last complete line."""
+        assert self._fd is not None
+        try:
+            end = os.lseek(self._fd, 0, os.SEEK_CUR)
+            os.ftruncate(self._fd, self._last_newline(end))
+        except OSError:
+            pass
+
+    def _last_newline(self, end: int) -> int:
+        """Offset just after the last complete line at or before `end` (0 if none)."""
+        assert self._fd is not None
+        step = 4096
+        pos = end
+        while pos > 0:
+            start = max(0, pos - step)
+            chunk = os.pread(self._fd, pos - start, start)
+            k = chunk.rfind(b"\n")
+            if k >= 0:
+                return start + k + 1
+            pos = start
+        return 0
+
+    def _error(self, e: OSError, what: str) -> RecorderError:
+        reason = _REASONS.get(e.errno or 0, e.strerror or str(e))
+        return RecorderError(f"recorder ({self.path})", to_s(self._t_ns), f"{what}: {reason}")
 
     def _report_non_finite(self, execution: Execution, parts: list[np.ndarray]) -> None:
         for (unit, port), value in zip(self.signals, parts, strict=True):
@@ -91,7 +154,15 @@ class CsvRecorder:
                 execution.fail(unit, f"output {port}[{bad[0] + 1}] is {value[bad[0]]}")
 
     def finish(self, execution: Execution, error: BaseException | None) -> None:
-        if self._file is not None:
+        fd, self._fd = self._fd, None
+        if fd is None:
+            return
+        self._fd = fd
+        try:
             self._flush()
-            self._file.close()
-            self._file = None
+        except RecorderError:
+            if error is None:
+                raise
+        finally:
+            self._fd = None
+            os.close(fd)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
-from cosim.errors import ScenarioError
+from cosim.errors import PortError, ScenarioError
 from cosim.scenario.loader import load_scenario
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
@@ -211,7 +211,7 @@ def _signal(system: SystemStructure, text: str, where: str, problems: Problems):
         return None
     try:
         entry.description.output(port)
-    except KeyError as e:
+    except PortError as e:
         problems.add(where, f"unit {unit!r}: {e.args[0]}")
         return None
     return (unit, port)

@@ -17,7 +17,6 @@ after start(). FMU states from save_state() stay valid until end().
 
 from __future__ import annotations
 
-import re
 import shutil
 import tempfile
 from collections.abc import Mapping
@@ -31,13 +30,13 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from cosim.portnames import split_name
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from cosim.units.fmi_calls import Fmi2Api, Fmi3Api, FmiApi, FmiCallError
 
 __all__ = ["FmuUnit", "FmuState", "FmiCallError"]
 
-_STRUCTURED = re.compile(r"^(?P<base>[^\[\]]+)\[(?P<idx>\d+(?:\s*,\s*\d+)*)\]$")
 _REAL_TYPES = {"Real", "Float64"}
 
 
@@ -63,8 +62,7 @@ def map_ports(variables, causality: str) -> list[_PortMap]:
     for v in variables:
         if v.causality != causality or v.type not in _REAL_TYPES:
             continue
-        m = _STRUCTURED.match(v.name)
-        base, idx = (m["base"], tuple(int(i) for i in m["idx"].split(","))) if m else (v.name, ())
+        base, idx = split_name(v.name)
         groups.setdefault(base, []).append((idx, v))
     out = []
     for base, members in groups.items():

@@ -1,0 +1,230 @@
+"""Multi-rate Gauss-Seidel: every unit at its own period, in dependency order at an instant.
+
+Each unit steps at start + k * period (integer nanoseconds). At an instant, the units due step
+in `step_order` (feedthrough units topologically, then units without feedthrough). Inputs are
+sample-and-hold; the one read rule (`_Slot.read`) gives, for an output at instant t:
+
+- a feedthrough source that stepped at t0 <= t: the value computed at t0;
+- a source without feedthrough that already advanced past t (its step crossed t): its
+  previous value, the one at its last time <= t (never a value from the future);
+- through a `delay` connection, a feedthrough source that stepped AT t: its value from before t.
+
+Initialisation propagates initial values in dependency order, as libcosim does before its
+first step: units without feedthrough report their initial outputs after setup (they depend on
+state only); feedthrough units then get their connected inputs and start in topological order;
+units without feedthrough get theirs last and start. A feedthrough source that has not started
+yet when a reader starts (a `delay` connection back up the order) leaves the start value.
+
+At the stop instant only feedthrough units due then step (their values AT the stop); a unit
+without feedthrough already holds its value at the stop and must not step past it, so its
+period must divide the run (`check_stop`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cosim.algorithms.base import Algorithm
+from cosim.algorithms.ordering import step_order
+from cosim.errors import LinkError, RunStopped, UnitError
+from cosim.system import Connection, SystemStructure, UnitEntry
+from cosim.time import format_ns, to_s
+
+# raised through as they are: a unit of a partition failed, the link to it, a stop request
+_PASS = (UnitError, LinkError, RunStopped)
+_Source = tuple[str, "_Slot", str, bool]  # (input port, source slot, output port, delayed)
+
+
+@dataclass
+class _Slot:
+    """Run-time bookkeeping of one unit: held outputs with the time they are valid at."""
+
+    name: str
+    entry: UnitEntry
+    next_ns: int = 0
+    outputs: dict[str, np.ndarray] = field(default_factory=dict)
+    out_time: int = 0
+    prev_outputs: dict[str, np.ndarray] = field(default_factory=dict)
+    sources: list[_Source] = field(default_factory=list)
+    steps: int = 0
+    feedthrough: bool = True
+    period_ns: int = 0
+
+    def read(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
+        """THE read rule: this unit's output `port` as valid at t (see the module docstring)."""
+        if self.out_time > t_ns:
+            return self.prev_outputs[port]
+        if delayed and self.feedthrough and self.out_time == t_ns and self.steps:
+            return self.prev_outputs[port]
+        return self.outputs[port]
+
+
+class GaussSeidel(Algorithm):
+    """The multi-rate Gauss-Seidel scheduler; owns the slots of the units it was given."""
+
+    def __init__(self) -> None:
+        self.system = SystemStructure()
+        self._slots: dict[str, _Slot] = {}
+        self._order: list[_Slot] = []
+        self._set_up: list[_Slot] = []
+        self._known: set[str] = set()
+        self.start_ns = 0
+
+    # -- building ------------------------------------------------------------------------
+    def add_unit(self, name: str, entry: UnitEntry) -> None:
+        self.system.units[name] = entry
+        self._slots[name] = _Slot(
+            name, entry, feedthrough=entry.description.feedthrough, period_ns=entry.period_ns
+        )
+
+    def connect(self, connection: Connection) -> None:
+        self.system.connections.append(connection)
+        c = connection
+        self._slots[c.dst].sources.append((c.dst_port, self._slots[c.src], c.src_port, c.delay))
+
+    @property
+    def order(self) -> list[str]:
+        return step_order(self.system)
+
+    def check_stop(self, start_ns: int, stop_ns: int) -> list[str]:
+        """Units without feedthrough must land on the stop: their step yields t + dt."""
+        problems = []
+        span = stop_ns - start_ns
+        for name, entry in self.system.units.items():
+            p = entry.period_ns
+            if not entry.description.feedthrough and span % p:
+                below = start_ns + (span // p) * p
+                problems.append(
+                    f"unit {name!r}: its period {format_ns(p)} does not divide the run "
+                    f"{format_ns(start_ns)} .. {format_ns(stop_ns)}; a unit without "
+                    f"feedthrough would step past the stop (nearest stops: "
+                    f"{format_ns(below)}, {format_ns(below + p)})"
+                )
+        return problems
+
+    # -- initialisation ------------------------------------------------------------------
+    def initialize(self, start_ns: int) -> None:
+        self.setup_units(start_ns)
+        self.start_units()
+
+    def setup_units(self, start_ns: int) -> None:
+        """First half of initialize: setup and initial inputs of every unit; the initial
+        outputs of units without feedthrough are read (a partition proxy needs them apart)."""
+        self.start_ns = start_ns
+        self._order = [self._slots[n] for n in self.order]
+        for slot in self._slots.values():
+            slot.next_ns = start_ns
+            self._set_up.append(slot)
+            self._guard(slot, start_ns, self._setup, slot)
+        self._known: set[str] = set()
+        for slot in self._order:
+            if not slot.feedthrough:
+                self._guard(slot, start_ns, self._read_initial, slot)
+                self._known.add(slot.name)
+
+    def start_units(self) -> None:
+        """Second half: connected inputs propagated and start(), feedthrough units first."""
+        for feedthrough in (True, False):
+            for slot in self._order:
+                if slot.feedthrough == feedthrough:
+                    self._guard(slot, self.start_ns, self._start, slot, self._known)
+                    self._known.add(slot.name)
+
+    def _setup(self, slot: _Slot) -> None:
+        entry = slot.entry
+        entry.unit.setup(entry.parameters, self.start_ns)
+        if entry.initial_inputs:
+            entry.unit.set_inputs(entry.initial_inputs)
+
+    def _read_initial(self, slot: _Slot) -> None:
+        slot.outputs = slot.prev_outputs = slot.entry.unit.get_outputs()
+        slot.out_time = self.start_ns
+
+    def _start(self, slot: _Slot, known: set[str]) -> None:
+        unit = slot.entry.unit
+        values = {dst: src.outputs[port] for dst, src, port, _ in slot.sources if src.name in known}
+        if values:
+            unit.set_inputs(values)
+        unit.start()
+        self._read_initial(slot)
+
+    # -- stepping ------------------------------------------------------------------------
+    def next_time(self) -> int:
+        return min([s.next_ns for s in self._order])
+
+    def step(self, t_ns: int, final: bool = False) -> None:
+        for slot in self._order:
+            if slot.next_ns == t_ns and (slot.feedthrough or not final):
+                try:
+                    self._step(slot, t_ns)
+                except _PASS:
+                    raise
+                except Exception as e:
+                    raise UnitError(slot.name, to_s(t_ns), f"{type(e).__name__}: {e}") from e
+
+    def _step(self, slot: _Slot, t: int) -> None:
+        unit = slot.entry.unit
+        if slot.sources:
+            unit.set_inputs({dst: src.read(port, t, dl) for dst, src, port, dl in slot.sources})
+        dt = slot.period_ns
+        unit.do_step(t, dt)
+        slot.prev_outputs = slot.outputs
+        slot.outputs = unit.get_outputs()
+        slot.out_time = t if slot.feedthrough else t + dt
+        slot.steps += 1
+        slot.next_ns = t + dt
+
+    def value(self, unit: str, port: str, t_ns: int) -> np.ndarray:
+        return self._slots[unit].read(port, t_ns, False)
+
+    def step_counts(self) -> dict[str, int]:
+        return {n: s.steps for n, s in self._slots.items()}
+
+    def end(self) -> None:
+        for slot in self._set_up:
+            try:
+                slot.entry.unit.end()
+            except Exception:  # noqa: BLE001 - end() must not raise; never mask the first error
+                pass
+        self._set_up.clear()
+
+    # -- whole-system state ----------------------------------------------------------------
+    def save_state(self) -> Any:
+        """Every unit's state plus the scheduler's bookkeeping (UnitError if a unit cannot)."""
+        units = {}
+        for slot in self._order:
+            if not slot.entry.unit.supports_state:
+                raise UnitError(slot.name, to_s(slot.next_ns), "cannot save its state")
+            units[slot.name] = slot.entry.unit.save_state()
+        book = {
+            n: (s.next_ns, dict(s.outputs), s.out_time, dict(s.prev_outputs), s.steps)
+            for n, s in self._slots.items()
+        }
+        return units, book
+
+    def restore_state(self, state: Any) -> None:
+        units, book = state
+        for name, unit_state in units.items():
+            self._slots[name].entry.unit.restore_state(unit_state)
+        for name, (next_ns, outputs, out_time, prev, steps) in book.items():
+            s = self._slots[name]
+            s.next_ns, s.outputs, s.out_time, s.prev_outputs, s.steps = (
+                next_ns,
+                dict(outputs),
+                out_time,
+                dict(prev),
+                steps,
+            )
+
+    @staticmethod
+    def _guard(slot: _Slot, t: int, fn: Callable[..., None], *args: Any) -> None:
+        try:
+            fn(*args)
+        except _PASS:
+            raise
+        except Exception as e:
+            raise UnitError(slot.name, to_s(t), f"{type(e).__name__}: {e}") from e
