@@ -1,12 +1,25 @@
-"""The `cosim` command line: run, validate, export, list."""
+"""The `cosim` command line: one table of verbs, one function per verb.
+
+A verb is a `Verb` entry in VERBS: its name, help, a function adding its arguments and a
+handler returning the exit code. Adding a verb is adding one entry; adding a run flag is one
+line in `_run_arguments` (read by `_run` and the functions it calls).
+
+Exit codes: 0 ok; 1 the scenario or the run failed (one line says why); 2 a usage mistake
+(one line); 130 interrupted (SIGINT), 143 terminated (SIGTERM). The CLI catches only the
+toolkit's own errors (CosimError); anything else is a bug and shows its traceback.
+`--debug` shows the traceback of the toolkit's errors too.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
-from cosim.errors import CosimError, ScenarioError
+from cosim.errors import CosimError, RunStopped, ScenarioError, UsageError
 
 EXAMPLES = """examples:
   cosim run scenarios/serial_smc.yaml             run a scenario, results in results/serial_smc/
@@ -20,24 +33,31 @@ EXAMPLES = """examples:
   cosim describe serial_robot                     ports and parameters of a kind or controller
 """
 
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_STOPPED = {"interrupted": 130, "terminated": 143}
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="cosim",
-        description="Co-simulation of the cooperative AFP robot cell: run scenario YAML files, "
-        "export controllers as FMI co-simulation FMUs.",
-        epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    sub = p.add_subparsers(dest="verb", metavar="VERB")
-    sub.required = True
-    r = sub.add_parser(
-        "run",
-        help="run a scenario and write its results folder",
-        description="Run a scenario: time series (CSV), manifest, metrics and plots.",
-        epilog="example:\n  cosim run scenarios/serial_smc.yaml -o results/serial_smc",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+
+@dataclass(frozen=True)
+class Verb:
+    """One sub-command: `arguments(parser)` declares its flags, `handler(args)` runs it."""
+
+    name: str
+    help: str
+    arguments: Callable[[argparse.ArgumentParser], None]
+    handler: Callable[[argparse.Namespace], int]
+    description: str = ""
+    epilog: str = ""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"error: {message} (see {self.prog} --help)\n")
+
+
+# -- run ------------------------------------------------------------------------------------
+def _run_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("scenario", type=Path, help="scenario YAML file")
     r.add_argument("-o", "--output", type=Path, help="results folder (default results/<name>)")
     r.add_argument("--stop", help="override the stop time, e.g. '2 s'")
@@ -51,62 +71,41 @@ def _parser() -> argparse.ArgumentParser:
         metavar="FACTOR",
         help="pace to the wall clock (hardware in the loop); FACTOR 2 = twice real time",
     )
-    v = sub.add_parser(
-        "validate",
-        help="check scenarios without running them",
-        description="Check scenarios: schema, units, ports, sizes, loops. Exit 1 on problems.",
-        epilog="example:\n  cosim validate scenarios/serial_smc.yaml",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    v.add_argument("scenarios", type=Path, nargs="+", help="scenario YAML file(s)")
-    e = sub.add_parser(
-        "export",
-        help="export a controller as a standalone co-simulation FMU",
-        description="Build a controller (see `cosim list`) as an FMI co-simulation FMU "
-        "that other tools load without Python.",
-        epilog="examples:\n  cosim export smc --fmi 2 -o out/\n  cosim export akf --fmi 3 -o out/",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    e.add_argument("controller", help="registry name, e.g. smc")
-    e.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
-    e.add_argument("-o", "--output", type=Path, default=Path("."), help="output folder")
-    sub.add_parser("list", help="list controllers and unit kinds")
-    d = sub.add_parser(
-        "describe",
-        help="ports and parameters of a unit kind or a controller",
-        description="Show the inputs, outputs and parameters (sizes, units, defaults) of a unit "
-        "kind or a registry controller, as a scenario names them.",
-        epilog="examples:\n  cosim describe serial_robot\n  cosim describe smc\n"
-        "  cosim describe sinusoid --option size=6",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    d.add_argument("name", help="unit kind or controller name (see cosim list)")
-    d.add_argument(
-        "--option",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="constructor option of a kind (or build option of a controller); YAML value",
-    )
-    return p
+
+
+def _stop_ns(text: str | None, start_ns: int) -> int | None:
+    """--stop as nanoseconds after the start; UsageError for anything else."""
+    from cosim.time import format_ns, parse_duration
+
+    if text is None:
+        return None
+    try:
+        stop = parse_duration(text)
+    except (ValueError, OverflowError) as e:
+        raise UsageError(f"--stop: {e}") from None
+    if stop <= start_ns:
+        raise UsageError(
+            f"--stop: must be after the start time ({format_ns(start_ns)}), got {text!r}"
+        )
+    return stop
 
 
 def _run(args: argparse.Namespace) -> int:
+    from cosim.compare import slug
     from cosim.run import run_plan
     from cosim.scenario.apply import plan_scenario
-    from cosim.time import parse_duration
 
+    if args.realtime is not None and not args.realtime > 0:
+        raise UsageError(f"--realtime: FACTOR must be > 0, got {args.realtime:g}")
     plan = plan_scenario(args.scenario)
-    stop = parse_duration(args.stop) if args.stop else None
+    stop = _stop_ns(args.stop, plan.scenario.time.start)
     folder = args.output or Path("results") / plan.scenario.name
     if plan.variants and args.variant is None:
         return _compare(plan, folder, not args.quiet, stop)
     if args.variant is not None:
         if args.variant not in plan.variants:
             known = ", ".join(plan.variants) or "none (no compare section)"
-            raise KeyError(f"no variant {args.variant!r}; variants: {known}")
-        from cosim.compare import slug
-
+            raise UsageError(f"--variant: no variant {args.variant!r}; variants: {known}")
         plan, folder = plan.variants[args.variant], folder / slug(args.variant)
     result = run_plan(plan, folder, progress=not args.quiet, stop_ns=stop, realtime=args.realtime)
     print(f"results: {result.folder}/")
@@ -118,14 +117,15 @@ def _run(args: argparse.Namespace) -> int:
         )
     print(
         f"simulated {result.sim_s:g} s in {result.wall_s:.2f} s "
-        f"({result.real_time_factor:.1f}x real time)"
+        f"({result.real_time_factor:.1f}x real time); setup {result.setup_s:.2f} s "
+        "(FMU builds, unit start)"
     )
     md = result.folder / "metrics.md"
     if md.exists():
         print(md.read_text().rstrip())
     for png in result.plots:
         print(f"plot: {png}")
-    return 0
+    return EXIT_OK
 
 
 def _compare(plan, folder: Path, progress: bool, stop: int | None) -> int:
@@ -135,16 +135,24 @@ def _compare(plan, folder: Path, progress: bool, stop: int | None) -> int:
     for name, r in results.items():
         print(f"{name}: {r.folder}/ ({r.real_time_factor:.1f}x real time)")
     print((folder / "comparison.md").read_text().rstrip())
-    return 0
+    return EXIT_OK
+
+
+# -- validate -------------------------------------------------------------------------------
+def _validate_arguments(v: argparse.ArgumentParser) -> None:
+    v.add_argument("scenarios", type=Path, nargs="+", help="scenario YAML file(s)")
 
 
 def _validate(args: argparse.Namespace) -> int:
+    """The run's own pre-flight (cosim.run.preflight) without running."""
+    from cosim.run import preflight
     from cosim.scenario.apply import plan_scenario
 
     failed = 0
     for path in args.scenarios:
         try:
             plan = plan_scenario(path)
+            preflight(plan)
         except ScenarioError as e:
             failed += 1
             print(f"{path}: INVALID\n{e}", file=sys.stderr)
@@ -152,18 +160,28 @@ def _validate(args: argparse.Namespace) -> int:
         n_units, n_conn = len(plan.system.units), len(plan.system.connections)
         extra = f", {len(plan.variants)} variants" if plan.variants else ""
         print(f"{path}: ok ({n_units} units, {n_conn} connections{extra})")
-    return 1 if failed else 0
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+# -- export, list, describe -----------------------------------------------------------------
+def _export_arguments(e: argparse.ArgumentParser) -> None:
+    e.add_argument("controller", help="registry name, e.g. smc")
+    e.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+    e.add_argument("-o", "--output", type=Path, default=Path("."), help="output folder")
 
 
 def _export(args: argparse.Namespace) -> int:
     from controllers import registry
     from fmus.build import build_fmu
 
+    if args.controller not in registry.names():
+        known = ", ".join(registry.names())
+        raise UsageError(f"no controller named {args.controller!r}; controllers: {known}")
     step = registry.factory(args.controller)()
     args.output.mkdir(parents=True, exist_ok=True)
     path = build_fmu(step, args.fmi, out_dir=args.output)
     print(f"{path}  (FMI {args.fmi}.0 co-simulation, {step.n_u} inputs, {step.n_y} outputs)")
-    return 0
+    return EXIT_OK
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -178,7 +196,18 @@ def _list(args: argparse.Namespace) -> int:
     print("unit kinds (scenario units.<name>.kind):")
     for name, kind in KINDS.items():
         print(f"  {name:15s} {kind.summary}")
-    return 0
+    return EXIT_OK
+
+
+def _describe_arguments(d: argparse.ArgumentParser) -> None:
+    d.add_argument("name", help="unit kind or controller name (see cosim list)")
+    d.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="constructor option of a kind (or build option of a controller); YAML value",
+    )
 
 
 def _describe(args: argparse.Namespace) -> int:
@@ -189,33 +218,124 @@ def _describe(args: argparse.Namespace) -> int:
     options = {}
     for item in args.option:
         key, eq, value = item.partition("=")
-        if not eq:
-            raise KeyError(f"--option expects KEY=VALUE, got {item!r}")
-        options[key] = yaml.safe_load(value)
-    print(format_description(*describe_name(args.name, options)))
-    return 0
+        if not eq or not key:
+            raise UsageError(f"--option expects KEY=VALUE, got {item!r}")
+        try:
+            options[key] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise UsageError(f"--option {key}: not a YAML value: {value!r}") from None
+    try:
+        title, desc = describe_name(args.name, options)
+    except CosimError:
+        raise
+    except (ValueError, TypeError, OSError) as e:  # a kind that needs options to be built
+        raise UsageError(
+            f"{args.name} cannot be described with these options: {e} (give them with --option)"
+        ) from None
+    print(format_description(title, desc))
+    return EXIT_OK
+
+
+def _no_arguments(p: argparse.ArgumentParser) -> None:
+    pass
+
+
+VERBS: list[Verb] = [
+    Verb(
+        "run",
+        "run a scenario and write its results folder",
+        _run_arguments,
+        _run,
+        "Run a scenario: time series (CSV), manifest, metrics and plots. The results folder is "
+        "fresh per run; the one it replaces is kept as <folder>.prev.",
+        "example:\n  cosim run scenarios/serial_smc.yaml -o results/serial_smc",
+    ),
+    Verb(
+        "validate",
+        "check scenarios without running them",
+        _validate_arguments,
+        _validate,
+        "Check scenarios as `cosim run` does before running: schema, units, ports, sizes, loops, "
+        "stop time, metrics and plots. Exit 1 on problems.",
+        "example:\n  cosim validate scenarios/serial_smc.yaml",
+    ),
+    Verb(
+        "export",
+        "export a controller as a standalone co-simulation FMU",
+        _export_arguments,
+        _export,
+        "Build a controller (see `cosim list`) as an FMI co-simulation FMU "
+        "that other tools load without Python.",
+        "examples:\n  cosim export smc --fmi 2 -o out/\n  cosim export akf --fmi 3 -o out/",
+    ),
+    Verb("list", "list controllers and unit kinds", _no_arguments, _list),
+    Verb(
+        "describe",
+        "ports and parameters of a unit kind or a controller",
+        _describe_arguments,
+        _describe,
+        "Show the inputs, outputs and parameters (sizes, units, defaults) of a unit "
+        "kind or a registry controller, as a scenario names them.",
+        "examples:\n  cosim describe serial_robot\n  cosim describe smc\n"
+        "  cosim describe sinusoid --option size=6",
+    ),
+]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="cosim",
+        description="Co-simulation of the cooperative AFP robot cell: run scenario YAML files, "
+        "export controllers as FMI co-simulation FMUs.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = p.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
+    sub.required = True
+    for verb in VERBS:
+        v = sub.add_parser(
+            verb.name,
+            help=verb.help,
+            description=verb.description or None,
+            epilog=verb.epilog or None,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        verb.arguments(v)
+        v.add_argument(
+            "--debug",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="show tracebacks of errors",
+        )
+        v.set_defaults(handler=verb.handler)
+    return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    verbs = {
-        "run": _run,
-        "validate": _validate,
-        "export": _export,
-        "list": _list,
-        "describe": _describe,
-    }
     try:
-        return verbs[args.verb](args)
-    except CosimError as e:
+        return args.handler(args)
+    except RunStopped as e:
+        if args.debug:
+            raise
+        print(f"{e}: the results written so far are in the results folder", file=sys.stderr)
+        return EXIT_STOPPED.get(e.status, EXIT_FAILED)
+    except UsageError as e:
+        if args.debug:
+            raise
         print(f"error: {e}", file=sys.stderr)
-        return 1
-    except KeyError as e:
-        print(f"error: {e.args[0]}", file=sys.stderr)
-        return 1
+        return EXIT_USAGE
+    except CosimError as e:
+        if args.debug:
+            raise
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
-        print("interrupted: what was recorded so far stays in the results folder", file=sys.stderr)
-        return 130
+        if args.debug:
+            raise
+        print("interrupted", file=sys.stderr)
+        return EXIT_STOPPED["interrupted"]
 
 
 if __name__ == "__main__":

@@ -16,9 +16,12 @@ from __future__ import annotations
 
 import json
 import re
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from cosim.errors import Problem, ScenarioError
+from cosim.results_folder import ResultsFolder
 from cosim.scenario.apply import Plan, wire
 from cosim.scenario.loader import merge
 from cosim.scenario.schema import Scenario
@@ -26,8 +29,8 @@ from cosim.scenario.strict import Problems, convert
 
 
 def slug(name: str) -> str:
-    """A folder name for a variant ('RBF-SMC' -> 'rbf-smc')."""
-    return re.sub(r"[^a-z0-9_.-]+", "_", name.lower()).strip("_") or "variant"
+    """A folder name for a variant ('RBF-SMC' -> 'rbf-smc'); never '.', '..' or hidden."""
+    return re.sub(r"[^a-z0-9_.-]+", "_", name.lower()).strip("_.") or "variant"
 
 
 def plan_variants(plan: Plan) -> dict[str, Plan]:
@@ -72,33 +75,54 @@ def plan_variants(plan: Plan) -> dict[str, Plan]:
     return plans
 
 
-def run_comparison(plan: Plan, folder: Path, progress: bool = True, stop_ns: int | None = None):
-    """Run every variant, then tabulate and overlay. Returns {variant: RunResult}."""
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+def run_comparison(
+    plan: Plan,
+    folder: Path,
+    progress: bool = True,
+    stop_ns: int | None = None,
+    note: Callable[[str], None] | None = None,
+):
+    """Run every variant, then tabulate and overlay. Returns {variant: RunResult}.
+
+    The comparison folder is fresh and swapped in at the end like a run's (cosim.run)."""
     from cosim.plots import plot_comparison
     from cosim.recording import read_csv
-    from cosim.report import comparison_table
+    from cosim.report import AnalysisPlan
     from cosim.run import run_plan
-    from cosim.scenario.specs import plot_specs
+    from cosim.tables import comparison_table
 
     cfg = plan.scenario.compare
     assert cfg is not None
-    results = {
-        name: run_plan(p, folder / slug(name), progress=progress, stop_ns=stop_ns)
-        for name, p in plan.variants.items()
-    }
-    runs = {name: r.metrics for name, r in results.items()}
-    title = plan.scenario.description or plan.scenario.name
-    lines = [f"# {title}", "", f"Variants: {', '.join(results)}.", ""]
-    for metric in cfg.tables:
-        if all(metric in m for m in runs.values()):
-            stats = tuple(plan.scenario.metrics[metric].stats)
-            lines += [comparison_table(runs, metric, stats=stats, title=metric), ""]
-    (folder / "comparison.md").write_text("\n".join(lines))
-    summary = {"variants": {n: str(r.folder) for n, r in results.items()}, "metrics": runs}
-    (folder / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
-    recs = {name: read_csv(r.csv) for name, r in results.items()}
-    end_s = min(float(rec.time[-1]) for rec in recs.values())
-    for spec in plot_specs(plan.scenario):
-        if spec.name in cfg.plots and spec.start < end_s:
-            plot_comparison(recs, spec, folder)
+    say = note or _stderr
+    with ResultsFolder(folder, say) as rf:
+        try:
+            results = {
+                name: run_plan(p, rf.path / slug(name), progress, stop_ns, note=say)
+                for name, p in plan.variants.items()
+            }
+        except BaseException:
+            rf.publish()  # the variants that ran stay, beside the failed one's manifest
+            raise
+        for r in results.values():  # their folders moved with the swap below
+            r.folder = folder / r.folder.name
+            r.csv = r.folder / r.csv.name
+        runs = {name: r.metrics for name, r in results.items()}
+        title = plan.scenario.description or plan.scenario.name
+        lines = [f"# {title}", "", f"Variants: {', '.join(results)}.", ""]
+        for metric in cfg.tables:
+            if all(metric in m for m in runs.values()):
+                stats = tuple(plan.scenario.metrics[metric].stats)
+                lines += [comparison_table(runs, metric, stats=stats, title=metric), ""]
+        (rf.path / "comparison.md").write_text("\n".join(lines))
+        summary = {"variants": {n: str(r.folder) for n, r in results.items()}, "metrics": runs}
+        (rf.path / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
+        recs = {name: read_csv(rf.path / r.folder.name / r.csv.name) for name, r in results.items()}
+        for spec in AnalysisPlan.of(plan, stop_ns).plots:
+            if spec.name in cfg.plots:
+                plot_comparison(recs, spec, rf.path)
+        rf.publish()
     return results

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from cosim.errors import UsageError
 from cosim.unit import Port, UnitDescription
 
 
@@ -22,11 +23,11 @@ def describe_name(name: str, options: dict[str, Any] | None = None) -> tuple[str
         return title, ControllerUnit(name, step).describe()
     if name in KINDS:
         if name in ("controller", "fmu"):
-            raise KeyError(f"describe a controller by its name ({', '.join(registry.names())})")
+            raise UsageError(f"describe a controller by its name ({', '.join(registry.names())})")
         unit = build_unit(name, UnitConfig(kind=name, options=options or {}), Path.cwd())
         return f"unit kind {name}: {KINDS[name].summary}", unit.describe()
     known = ", ".join(registry.names() + list(KINDS))
-    raise KeyError(f"nothing named {name!r}; controllers and unit kinds: {known}")
+    raise UsageError(f"nothing named {name!r}; controllers and unit kinds: {known}")
 
 
 def _rows(ports: tuple[Port, ...], with_default: bool) -> list[str]:

@@ -9,6 +9,7 @@ CosimError                 anything the toolkit raises on purpose
 +-- UnitError              a unit failed while running; names the unit, the time and the cause
 +-- ObserverError          an observer failed (not a unit): names the observer, time, cause
 |   +-- RecorderError      the results could not be written (disk full, file size limit)
++-- AnalysisError          a completed run's metrics or plots could not be made
 +-- ResultsError           the results folder is unusable (locked by another run, unsafe name)
 +-- RunStopped             the run was stopped from outside (SIGINT, SIGTERM): `status` says how
 +-- BuildError             an FMU (or its C code) could not be generated, compiled or packed
@@ -98,6 +99,10 @@ class ObserverError(CosimError):
 
 class RecorderError(ObserverError):
     """The results could not be written: disk full (ENOSPC), file size limit (EFBIG), I/O."""
+
+
+class AnalysisError(CosimError):
+    """The simulation completed but its metrics or plots could not be made (in the manifest)."""
 
 
 class ResultsError(CosimError):

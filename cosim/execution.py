@@ -15,6 +15,7 @@ the observer (a full disk is the recorder's failure, not a unit's). What was rec
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -71,6 +72,8 @@ class Execution:
         self._next_ns = start_ns
         self._stopped = False
         self._started: list[Observer] = []
+        self.setup_wall_s = 0.0  # wall time of initialisation (FMU builds, unit setup, start)
+        self.run_wall_s = 0.0  # wall time of the stepping alone: the real-time factor's base
 
     # -- reading (observers) -------------------------------------------------------------
     def value(self, unit: str, port: str) -> np.ndarray:
@@ -84,9 +87,13 @@ class Execution:
     def run(self) -> None:
         """Initialise every unit, step to the stop time, end every unit (also on failure)."""
         error: BaseException | None = None
+        t0 = time.perf_counter()
         try:
             self.start()
+            t1 = time.perf_counter()
+            self.setup_wall_s = t1 - t0
             self.advance_to(self.stop_ns)
+            self.run_wall_s = time.perf_counter() - t1
         except BaseException as e:  # KeyboardInterrupt too: observers must close cleanly
             error = e
             raise
@@ -95,7 +102,7 @@ class Execution:
 
     def start(self) -> None:
         """Initialise the units (values propagated), then start the observers."""
-        self.algorithm.initialize(self.start_ns)
+        self.algorithm.initialize(self.start_ns, self.stop_ns)
         self._next_ns = self.start_ns
         for obs in self.observers:
             self._notify(obs, obs.start, self)

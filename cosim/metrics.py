@@ -12,11 +12,9 @@ thesis reports "after convergence" (Table 5.1).
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -69,18 +67,40 @@ def error_signal(
     return values
 
 
-def _components(spec: MetricSpec, size: int) -> list[int]:
-    chosen = list(spec.components) or list(range(size))
-    for i in chosen:
-        if not 0 <= i < size:
-            raise ValueError(f"metric {spec.name!r}: component {i} out of range (size {size})")
-    return chosen
-
-
-def _per_component(spec: MetricSpec, field: str, values: tuple, n: int) -> list:
-    if values and len(values) != n:
-        raise ValueError(f"metric {spec.name!r}: {len(values)} {field}, expected {n}")
-    return list(values)
+def check_metric(spec: MetricSpec, sizes: Mapping[str, int]) -> list[tuple[str, str]]:
+    """Everything wrong with a metric's settings as (field, message), given the size of each
+    signal it reads. The one check: the scenario pre-flight and compute_metric both use it."""
+    out: list[tuple[str, str]] = []
+    unknown = [s for s in spec.stats if s not in STATS]
+    if unknown or not spec.stats:
+        out.append(("stats", f"unknown stats {unknown} (known: {list(STATS)})"))
+    if spec.stop is not None and spec.stop < spec.start:
+        out.append(("window", f"stop {spec.stop:g} s is before start {spec.start:g} s"))
+    size = sizes.get(spec.signal)
+    if size is None:
+        return out + [
+            ("signal", f"unknown signal {spec.signal!r} (recorded: {', '.join(sizes) or 'none'})")
+        ]
+    if spec.minus:
+        other = sizes.get(spec.minus)
+        if other is None:
+            return out + [
+                ("minus", f"unknown signal {spec.minus!r} (recorded: {', '.join(sizes) or 'none'})")
+            ]
+        if other != size:
+            message = f"{spec.signal!r} has {size} components, {spec.minus!r} has {other}"
+            return out + [("minus", f"size mismatch: {message}")]
+    for key, indices in (("wrap_angles", spec.wrap_angles), ("components", spec.components)):
+        bad = [i for i in indices if not 0 <= i < size]
+        if bad:
+            out.append((key, f"index {bad[0]} out of range 0..{size - 1} of {spec.signal!r}"))
+    n = len(spec.components) or size
+    for key, values in (("labels", spec.labels), ("scales", spec.scales), ("units", spec.units)):
+        if values and len(values) != n:
+            out.append((key, f"{len(values)} {key} for {n} reported components"))
+    if spec.labels and len(set(spec.labels)) != len(spec.labels):
+        out.append(("labels", f"labels must be distinct, got {list(spec.labels)}"))
+    return out
 
 
 def _finite(value: float) -> float | None:
@@ -89,9 +109,11 @@ def _finite(value: float) -> float | None:
 
 def compute_metric(rec: Recording, spec: MetricSpec) -> dict:
     """One metric as a JSON-ready dict (see compute_metrics). Raises ValueError on bad specs."""
-    unknown = [s for s in spec.stats if s not in STATS]
-    if unknown or not spec.stats:
-        raise ValueError(f"metric {spec.name!r}: unknown stats {unknown} (known: {list(STATS)})")
+    sizes = {name: values.shape[1] for name, values in rec.signals.items()}
+    problems = check_metric(spec, sizes)
+    if problems:
+        key, message = problems[0]
+        raise ValueError(f"metric {spec.name!r}: {key}: {message}")
     window = rec.window(spec.start, spec.stop)
     if len(window) == 0:
         raise ValueError(
@@ -99,13 +121,11 @@ def compute_metric(rec: Recording, spec: MetricSpec) -> dict:
             f"(recording covers [{_span(rec)}] s)"
         )
     values = error_signal(window, spec.signal, spec.minus, spec.wrap_angles)
-    chosen = _components(spec, values.shape[1])
+    chosen = list(spec.components) or list(range(values.shape[1]))
     n = len(chosen)
-    labels = _per_component(spec, "labels", spec.labels, n) or [str(i + 1) for i in chosen]
-    scales = _per_component(spec, "scales", spec.scales, n) or [spec.scale] * n
-    units = _per_component(spec, "units", spec.units, n) or [spec.unit] * n
-    if len(set(labels)) != n:
-        raise ValueError(f"metric {spec.name!r}: labels must be distinct, got {labels}")
+    labels = list(spec.labels) or [str(i + 1) for i in chosen]
+    scales = list(spec.scales) or [spec.scale] * n
+    units = list(spec.units) or [spec.unit] * n
     components = {}
     for label, i, scale in zip(labels, chosen, scales, strict=True):
         e = values[:, i] * scale
@@ -142,16 +162,3 @@ def _span(rec: Recording) -> str:
     if len(rec) == 0:
         return "empty"
     return f"{rec.time[0]:g}, {rec.time[-1]:g}"
-
-
-def write_metrics(folder: str | Path, metrics: dict, title: str) -> tuple[Path, Path]:
-    """Write metrics.json (full precision) and metrics.md (tables) into `folder`."""
-    from cosim.report import metrics_markdown
-
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    json_path = folder / "metrics.json"
-    md_path = folder / "metrics.md"
-    json_path.write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    md_path.write_text(metrics_markdown(metrics, title), encoding="utf-8")
-    return json_path, md_path

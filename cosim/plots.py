@@ -25,6 +25,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from cosim.metrics import wrap_to_pi  # noqa: E402
 from cosim.recording import Recording  # noqa: E402
+from cosim.results_folder import child  # noqa: E402
 
 DPI = 200
 COLUMN_WIDTH_IN = 7.0  # two-column paper text width
@@ -59,27 +60,65 @@ def grid_shape(n: int) -> tuple[int, int]:
     return math.ceil(n / cols), cols
 
 
+def check_plot(spec: PlotSpec, sizes: Mapping[str, int]) -> list[tuple[str, str]]:
+    """Everything wrong with a plot's settings as (field, message), given the size of each
+    recorded signal. The one check: the scenario pre-flight and the drawing both use it."""
+    if not spec.signals:
+        return [("signals", "a plot needs at least one signal")]
+    out: list[tuple[str, str]] = []
+    if spec.stop is not None and spec.stop < spec.start:
+        out.append(("window", f"stop {spec.stop:g} s is before start {spec.start:g} s"))
+    found: list[tuple[str, int]] = []
+    for text in spec.signals:
+        parts = [p.strip() for p in text.split(" - ")]
+        missing = [p for p in parts if p not in sizes]
+        if missing:
+            recorded = ", ".join(sizes) or "none"
+            out.append(("signals", f"unknown signal {missing[0]!r} (recorded: {recorded})"))
+            continue
+        if len({sizes[p] for p in parts}) != 1:
+            out.append(("signals", f"size mismatch in {text!r}"))
+            continue
+        found.append((text, sizes[parts[0]]))
+    if len({n for _, n in found}) > 1:
+        (a, na), (b, nb) = found[0], next(f for f in found if f[1] != found[0][1])
+        out.append(("signals", f"size mismatch: {a!r} has {na} components, {b!r} has {nb}"))
+    if not found or out:
+        return out
+    size = found[0][1]
+    for key, indices in (("wrap_angles", spec.wrap_angles), ("components", spec.components)):
+        bad = [i for i in indices if not 0 <= i < size]
+        if bad:
+            out.append((key, f"index {bad[0]} out of range 0..{size - 1}"))
+    n = len(spec.components) or size
+    for key, values in (("labels", spec.labels), ("scales", spec.scales)):
+        if values and len(values) != n:
+            out.append((key, f"{len(values)} {key} for {n} components"))
+    if spec.ylabels and len(spec.ylabels) != n:
+        out.append(("ylabels", f"{len(spec.ylabels)} ylabels for {n} components"))
+    if spec.legend and len(spec.legend) != len(spec.signals):
+        out.append(("legend", f"{len(spec.legend)} legend entries, {len(spec.signals)} lines"))
+    return out
+
+
+def _raise_first(spec: PlotSpec, problems: list[tuple[str, str]]) -> None:
+    if problems:
+        key, message = problems[0]
+        raise ValueError(f"plot {spec.name!r}: {key}: {message}")
+
+
+def _sizes(rec: Recording) -> dict[str, int]:
+    return {name: values.shape[1] for name, values in rec.signals.items()}
+
+
 def _series(rec: Recording, spec: PlotSpec) -> tuple[np.ndarray, list[np.ndarray], list[int]]:
     """Time, one (n, size) array per signal (windowed, wrapped, scaled) and the components."""
-    if not spec.signals:
-        raise ValueError(f"plot {spec.name!r}: no signals")
+    _raise_first(spec, check_plot(spec, _sizes(rec)))
     window = rec.window(spec.start, spec.stop)
     if len(window) == 0:
         raise ValueError(f"plot {spec.name!r}: no samples in window [{spec.start}, {spec.stop}] s")
     arrays = [window.evaluate(s) for s in spec.signals]
-    size = arrays[0].shape[1]
-    for s, a in zip(spec.signals, arrays, strict=True):
-        if a.shape[1] != size:
-            raise ValueError(
-                f"plot {spec.name!r}: size mismatch, {spec.signals[0]!r} has {size} "
-                f"components, {s!r} has {a.shape[1]}"
-            )
-    chosen = list(spec.components) or list(range(size))
-    for i in (*spec.wrap_angles, *chosen):
-        if not 0 <= i < size:
-            raise ValueError(f"plot {spec.name!r}: component {i} out of range (size {size})")
-    if spec.scales and len(spec.scales) != len(chosen):
-        raise ValueError(f"plot {spec.name!r}: {len(spec.scales)} scales, {len(chosen)} components")
+    chosen = list(spec.components) or list(range(arrays[0].shape[1]))
     scale = np.asarray(spec.scales, dtype=float) if spec.scales else spec.scale
     out = []
     for a in arrays:
@@ -88,15 +127,6 @@ def _series(rec: Recording, spec: PlotSpec) -> tuple[np.ndarray, list[np.ndarray
             a[:, i] = wrap_to_pi(a[:, i])
         out.append(a[:, chosen] * scale)
     return window.time, out, chosen
-
-
-def _check_lengths(spec: PlotSpec, n: int, n_lines: int) -> None:
-    if spec.labels and len(spec.labels) != n:
-        raise ValueError(f"plot {spec.name!r}: {len(spec.labels)} labels for {n} components")
-    if spec.ylabels and len(spec.ylabels) != n:
-        raise ValueError(f"plot {spec.name!r}: {len(spec.ylabels)} ylabels for {n} components")
-    if spec.legend and len(spec.legend) != n_lines:
-        raise ValueError(f"plot {spec.name!r}: {len(spec.legend)} legend entries, {n_lines} lines")
 
 
 def _figure(
@@ -134,7 +164,6 @@ def _figure(
 def build_figure(rec: Recording, spec: PlotSpec) -> Figure:
     """The figure of one run (not saved): each signal of the spec one line per subplot."""
     t, arrays, chosen = _series(rec, spec)
-    _check_lengths(spec, len(chosen), len(arrays))
     legend = spec.legend or spec.signals
     return _figure(spec, [(lbl, t, a) for lbl, a in zip(legend, arrays, strict=True)], chosen)
 
@@ -153,7 +182,6 @@ def build_comparison_figure(recs: Mapping[str, Recording], spec: PlotSpec) -> Fi
     sizes = {a.shape[1] for _, _, a in lines}
     if len(sizes) != 1:
         raise ValueError(f"plot {spec.name!r}: runs differ in component count {sorted(sizes)}")
-    _check_lengths(spec, sizes.pop(), len(spec.signals))
     return _figure(spec, lines, chosen)
 
 
@@ -161,7 +189,7 @@ def save_figure(fig: Figure, folder: str | Path, name: str) -> Path:
     """Write <folder>/<name>.png (no timestamp metadata) and return its path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.png"
+    path = child(folder, name, ".png")
     fig.savefig(path, dpi=DPI, metadata={"Software": None})
     return path
 

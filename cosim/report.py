@@ -1,160 +1,40 @@
-"""Markdown tables of metrics: one run (metrics.md), and controllers side by side.
+"""One run's analysis, one way: recording -> metrics -> tables -> plots -> report.
 
-The comparison layout is that of the thesis' Tables 4.3, 5.1-5.3 and 6.1-6.2: one row per
-component and index ("Joint 1 | MAE"), one column per controller, values in the metric's
-scaled unit. Numbers are printed with `format_number`, so a table and metrics.json agree.
+`AnalysisPlan.of` checks every metric and plot setting against the recorded signals before a
+run (the same checks the computation uses: cosim.metrics.check_metric, cosim.plots.check_plot)
+and says which analyses a shortened run cannot make; `run` then writes metrics.json,
+metrics.md and the PNGs of a finished run into its results folder. Nothing below imports this.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+from cosim.errors import AnalysisError, Problem, ScenarioError
+from cosim.metrics import MetricSpec, check_metric, compute_metrics
+from cosim.plots import PlotSpec, build_figure, check_plot, save_figure
+from cosim.recording import Recording, read_csv
+from cosim.results_folder import child
+from cosim.tables import metrics_markdown
+from cosim.time import to_s
 
 if TYPE_CHECKING:
-    from cosim.metrics import MetricSpec
-    from cosim.plots import PlotSpec
-    from cosim.recording import Recording
-
-STAT_TITLES = {
-    "mae": "MAE",
-    "rmse": "RMSE",
-    "rms": "RMS",
-    "max_abs": "Max abs",
-    "mean": "Mean",
-    "std": "Std",
-}
-
-MISSING = "n/a"
+    from cosim.scenario.apply import Plan
 
 
-def format_number(value: float | None) -> str:
-    """A metric value as printed in tables: 4 significant digits; None (non-finite) -> n/a."""
-    if value is None:
-        return MISSING
-    return f"{value:.4g}"
-
-
-def stat_title(stat: str) -> str:
-    return STAT_TITLES.get(stat, stat)
-
-
-def _cell(text: str) -> str:
-    return text.replace("|", "\\|")
-
-
-def _row(cells: Sequence[str]) -> str:
-    return "| " + " | ".join(_cell(c) for c in cells) + " |"
-
-
-def _rule(n_text: int, n_numbers: int) -> str:
-    return "|" + "---|" * n_text + "---:|" * n_numbers
-
-
-def _label_column(units: Mapping[str, str], labels: Sequence[str]) -> tuple[str, list[str]]:
-    """Header and row labels: a common unit goes in the header, mixed units in each row."""
-    used = {units.get(label, "") for label in labels}
-    if len(used) <= 1:
-        unit = used.pop() if used else ""
-        return (f"Component ({unit})" if unit else "Component"), list(labels)
-    rows = [f"{label} ({units[label]})" if units.get(label) else label for label in labels]
-    return "Component", rows
-
-
-def _describe(name: str, metric: Mapping) -> str:
-    what = f"`{metric['signal']}`"
-    if metric.get("minus"):
-        what = f"`{metric['signal']} - {metric['minus']}`"
-    start, stop = metric["window"]
-    return f"{what} over [{start:g}, {stop:g}] s, {metric['samples']} samples."
-
-
-def metric_table(name: str, metric: Mapping) -> str:
-    """One metric: rows = components, columns = stats."""
-    stats = list(metric.get("stats") or next(iter(metric["components"].values()), {}))
-    labels = list(metric["components"])
-    header, rows = _label_column(metric.get("units", {}), labels)
-    lines = [_row([header] + [stat_title(s) for s in stats]), _rule(1, len(stats))]
-    for label, row_label in zip(labels, rows, strict=True):
-        values = metric["components"][label]
-        lines.append(_row([row_label] + [format_number(values.get(s)) for s in stats]))
-    return "\n".join(lines)
-
-
-def metrics_markdown(metrics: Mapping[str, Mapping], title: str) -> str:
-    """A markdown document: the title, then one section and table per metric."""
-    parts = [f"# {title}", ""]
-    for name, metric in metrics.items():
-        parts += [f"## {name}", "", _describe(name, metric), "", metric_table(name, metric), ""]
-    return "\n".join(parts)
-
-
-def _component_units(runs: Mapping[str, Mapping], metric: str) -> tuple[list[str], dict]:
-    """Components in first-seen order and their unit, checking that the runs agree on units."""
-    labels: list[str] = []
-    units: dict[str, str] = {}
-    for run, metrics in runs.items():
-        if metric not in metrics:
-            continue
-        entry = metrics[metric]
-        run_units = entry.get("units") or dict.fromkeys(entry["components"], entry.get("unit", ""))
-        for label in entry["components"]:
-            unit = run_units.get(label, "")
-            if label not in units:
-                labels.append(label)
-                units[label] = unit
-            elif units[label] != unit:
-                raise ValueError(
-                    f"metric {metric!r}, component {label!r}: run {run!r} reports in "
-                    f"{unit!r}, another run in {units[label]!r}"
-                )
-    return labels, units
-
-
-def comparison_table(
-    runs: Mapping[str, Mapping],
-    metric: str,
-    stats: Sequence[str] = ("mae", "rmse"),
-    title: str = "",
-) -> str:
-    """Controllers side by side: rows component x stat, columns the runs in the given order.
-
-    `runs` maps a controller name to the metrics dict of its run. A run without the metric (or a
-    component, or a stat) shows n/a; ValueError if no run has the metric or units disagree.
-    """
-    if not any(metric in m for m in runs.values()):
-        raise ValueError(f"no run has metric {metric!r} (runs: {', '.join(runs) or 'none'})")
-    labels, units = _component_units(runs, metric)
-    header, row_labels = _label_column(units, labels)
-    lines = [f"### {title}", ""] if title else []
-    lines += [_row([header, "Index", *runs]), _rule(2, len(runs))]
-    for label, row_label in zip(labels, row_labels, strict=True):
-        for stat in stats:
-            cells = [row_label, stat_title(stat)]
-            for metrics in runs.values():
-                values = metrics.get(metric, {}).get("components", {}).get(label, {})
-                cells.append(format_number(values.get(stat)))
-            lines.append(_row(cells))
-    return "\n".join(lines) + "\n"
-
-
-def rank_runs(runs: Mapping[str, Mapping], metric: str, stat: str = "mae") -> list[str]:
-    """Run names ordered best first by the mean of `stat` over the metric's components.
-
-    This is the order the thesis reports (e.g. DRNN-ASMC < RNN-ASMC < RBF-ASMC < SMC); runs
-    with a missing or non-finite value come last, in their given order.
-    """
-
-    def score(name: str) -> float:
-        entry = runs[name].get(metric)
-        if not entry:
-            return float("inf")
-        values = [c.get(stat) for c in entry["components"].values()]
-        if not values or any(v is None for v in values):
-            return float("inf")
-        return sum(values) / len(values)
-
-    return sorted(runs, key=score)
+def write_metrics(folder: str | Path, metrics: dict, title: str) -> tuple[Path, Path]:
+    """Write metrics.json (full precision) and metrics.md (tables) into `folder`."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    json_path = folder / "metrics.json"
+    md_path = folder / "metrics.md"
+    json_path.write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    md_path.write_text(metrics_markdown(metrics, title), encoding="utf-8")
+    return json_path, md_path
 
 
 def write_report(
@@ -169,9 +49,6 @@ def write_report(
     Returns the metrics dict. Bad specs raise ValueError before any file is written, so the
     caller can report them as a scenario problem.
     """
-    from cosim.metrics import compute_metrics, write_metrics
-    from cosim.plots import build_figure, save_figure
-
     names = [spec.name for spec in plots]
     if len(set(names)) != len(names):
         raise ValueError(f"plot names must be distinct, got {names}")
@@ -180,5 +57,75 @@ def write_report(
     if metrics:
         write_metrics(folder, values, title or "Metrics")
     for name, fig in figures:
-        save_figure(fig, folder, name)
+        save_figure(fig, folder, name)  # names checked by child() in save_figure
     return values
+
+
+@dataclass
+class AnalysisPlan:
+    """The metrics and plots of one run, checked; `skipped` says which the run cannot make."""
+
+    title: str
+    metrics: list[MetricSpec] = field(default_factory=list)
+    plots: list[PlotSpec] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, plan: Plan, stop_ns: int | None = None) -> AnalysisPlan:
+        """Check the scenario's metric and plot settings (ScenarioError listing them all)."""
+        from cosim.scenario.specs import metric_specs, plot_specs
+
+        s = plan.scenario
+        file = str(plan.file)
+        sizes = {
+            f"{u}.{p}": plan.system.units[u].description.output(p).size for u, p in plan.record
+        }
+        problems: list[Problem] = []
+        metrics, plots = metric_specs(s), plot_specs(s)
+        for m in metrics:
+            found = check_metric(m, sizes)
+            problems += [Problem(file, f"metrics.{m.name}.{key}", msg) for key, msg in found]
+        for p in plots:
+            found = check_plot(p, sizes)
+            problems += [Problem(file, f"plots.{p.name}.{key}", msg) for key, msg in found]
+            try:
+                child(Path("."), p.name, ".png")
+            except Exception as e:  # noqa: BLE001 - ResultsError: reported as a scenario problem
+                problems.append(Problem(file, f"plots.{p.name}", str(e)))
+        if problems:
+            raise ScenarioError(problems)
+        stop_s = to_s(stop_ns if stop_ns is not None else s.time.stop)
+        keep_m = [m for m in metrics if m.start < stop_s]
+        keep_p = [p for p in plots if p.start < stop_s]
+        skipped = [
+            f"{what} {x.name!r} skipped: its window starts at {x.start:g} s, not before the "
+            f"stop at {stop_s:g} s"
+            for what, given, kept in (("metric", metrics, keep_m), ("plot", plots, keep_p))
+            for x in given
+            if x not in kept
+        ]
+        return cls(s.description or s.name, keep_m, keep_p, skipped)
+
+    def run(self, csv: Path, folder: Path, manifest: dict[str, Any], result: Any) -> None:
+        """Analyse a finished run; AnalysisError (recorded in the manifest) if that fails."""
+        if not self.metrics and not self.plots:
+            return
+        try:
+            rec = read_csv(csv)
+            result.metrics = write_report(folder, rec, self.metrics, self.plots, self.title)
+        except Exception as e:
+            manifest["analysis"] = {"status": "failed", "error": f"{type(e).__name__}: {e}"}
+            raise AnalysisError(f"the run completed, its analysis failed: {e}") from e
+        manifest["analysis"] = {"status": "completed"}
+        result.plots = [child(result.folder, p.name, ".png") for p in self.plots]
+
+    def run_partial(self, csv: Path, folder: Path) -> None:
+        """After a failure: what the recorded part can show; never raises."""
+        try:
+            rec = read_csv(csv)
+            end_s = float(rec.time[-1]) if len(rec) else 0.0
+            metrics = [m for m in self.metrics if m.start < end_s]
+            plots = [p for p in self.plots if p.start < end_s]
+            write_report(folder, rec, metrics, plots, self.title)
+        except Exception:  # noqa: BLE001 - the run's own error is what matters; the CSV stays
+            pass

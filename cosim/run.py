@@ -2,43 +2,105 @@
 
 results/<name>/
     timeseries.csv   recorded outputs, written incrementally (readable after a crash)
-    manifest.json    resolved scenario, FMU hashes, seeds, versions, wall time, RTF, status
+    manifest.json    resolved scenario, FMU hashes, seeds, versions, times, RTF, final status
     metrics.json/md  MAE/RMSE/RMS per component over the stated windows
     *.png            the scenario's plots
+
+The folder is fresh per run and swapped in when the run ends (cosim.results_folder); the
+manifest always ends in a final state: `completed`, `failed`, `interrupted` (SIGINT),
+`terminated` (SIGTERM, SIGHUP) or `peer_lost` (a link to another partition), and `killed` for a
+run found unfinished by the next one. The real-time factor is that of the simulation alone;
+the setup (FMU builds, unit start) is timed apart.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import platform
+import signal
+import sys
+import threading
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from cosim.errors import CosimError, LinkError, RunStopped
 from cosim.execution import Execution
 from cosim.observers.progress import Progress
 from cosim.observers.recorder import CsvRecorder
+from cosim.results_folder import ResultsFolder, write_json
 from cosim.scenario.apply import Plan
 from cosim.time import to_s
 
+if TYPE_CHECKING:
+    from cosim.report import AnalysisPlan
+
 PACKAGES = ("afp-cosim", "numpy", "casadi", "exudyn", "fmpy", "matplotlib", "pyyaml")
+FINAL_STATES = ("completed", "failed", "interrupted", "terminated", "peer_lost", "killed")
 
 
 @dataclass
 class RunResult:
     folder: Path
     csv: Path
-    wall_s: float
+    wall_s: float  # simulation only (initialisation excluded)
     sim_s: float
+    setup_s: float = 0.0  # setup and start of the units, FMU builds included
     metrics: dict = field(default_factory=dict)
     plots: list[Path] = field(default_factory=list)
     overruns: dict | None = None  # real-time pacing statistics, if paced
+    skipped: list[str] = field(default_factory=list)  # analyses not made, and why
 
     @property
     def real_time_factor(self) -> float:
         return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+class _Terminate(BaseException):
+    """Raised by the SIGTERM/SIGHUP handler; a BaseException so no `except Exception` in a
+    unit swallows it."""
+
+    def __init__(self, signal_name: str):
+        self.signal_name = signal_name
+
+
+@contextmanager
+def _stop_signals() -> Iterator[dict]:
+    """SIGTERM and SIGHUP stop the run like Ctrl-C does (once; later ones are ignored until
+    the run has written its final state). Main thread only: elsewhere signals stay as they are.
+    """
+    fired: dict = {}
+    if threading.current_thread() is not threading.main_thread():
+        yield fired
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        if fired:
+            return
+        fired["signal"] = signal.Signals(signum).name
+        raise _Terminate(fired["signal"])
+
+    def sigint(signum: int, frame: object) -> None:
+        if fired:
+            return
+        fired["signal"] = "SIGINT"
+        raise KeyboardInterrupt
+
+    saved = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGHUP)}
+    saved[signal.SIGINT] = signal.signal(signal.SIGINT, sigint)
+    try:
+        yield fired
+    finally:
+        for s, previous in saved.items():
+            signal.signal(s, previous)
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr)
 
 
 def run_plan(
@@ -47,17 +109,18 @@ def run_plan(
     progress: bool = True,
     stop_ns: int | None = None,
     realtime: float | None = None,
-):
-    """Run `plan` into `folder`; on a unit failure the CSV and a failed manifest stay.
+    note: Callable[[str], None] = _stderr,
+) -> RunResult:
+    """Run `plan` into `folder` (fresh, swapped in at the end; the one it replaces is kept as
+    `<folder>.prev`). On a failure the CSV and the manifest stay and the error is raised;
+    a stop from outside raises RunStopped after the final state is written.
 
     `realtime` paces the run to the wall clock at that factor (1.0 = real time) and records
     overrun statistics in the manifest; the numbers are the same as without pacing."""
-    folder.mkdir(parents=True, exist_ok=True)
-    csv = folder / "timeseries.csv"
     s = plan.scenario
     stop = stop_ns if stop_ns is not None else s.time.stop
-    recorder = CsvRecorder(csv, plan.record, plan.record_period_ns)
-    observers: list = [recorder]
+    analysis = preflight(plan, stop)  # what validate checks, before anything is written
+    observers: list = []
     if progress:
         observers.append(Progress(label=f"[{s.name}] "))
     pacer = None
@@ -66,63 +129,72 @@ def run_plan(
 
         pacer = RealTimePacer(realtime)
         observers.append(pacer)
-    execution = Execution(plan.system, s.time.start, stop, observers)
-    manifest = _manifest(plan, stop)
-    _write_json(folder / "manifest.json", manifest)
-    t0 = time.perf_counter()
-    try:
-        execution.run()
-    except BaseException as e:
-        manifest.update(status="failed", error=str(e), wall_time_s=time.perf_counter() - t0)
-        manifest["rows_recorded"] = recorder.rows
-        if pacer is not None:
-            manifest["realtime"] = {"factor": realtime, **pacer.stats.as_dict()}
-        _write_json(folder / "manifest.json", manifest)
-        _analyse_partial(plan, csv, folder)
-        raise
-    wall = time.perf_counter() - t0
-    result = RunResult(folder, csv, wall, to_s(stop - s.time.start))
-    result.metrics, result.plots = _analyse(plan, csv, folder)
-    manifest.update(
-        status="completed",
-        wall_time_s=wall,
-        real_time_factor=result.real_time_factor,
-        steps=execution.step_counts(),
-        rows_recorded=recorder.rows,
-        fmus=_fmu_hashes(plan),
-        outputs=sorted(p.name for p in folder.iterdir() if p.name != "manifest.json"),
-    )
-    if pacer is not None:
-        manifest["realtime"] = {"factor": realtime, **pacer.stats.as_dict()}
-        result.overruns = pacer.stats.as_dict()
-    _write_json(folder / "manifest.json", manifest)
+    for line in analysis.skipped:
+        note(f"note: {line}")
+    rf = ResultsFolder(folder, note)
+    csv = rf.path / "timeseries.csv"
+    recorder = CsvRecorder(csv, plan.record, plan.record_period_ns)
+    execution = Execution(plan.system, s.time.start, stop, [recorder, *observers])
+    with rf:
+        manifest = _manifest(plan, stop)
+        manifest["skipped"] = analysis.skipped
+        write_json(rf.path / "manifest.json", manifest)
+        result = RunResult(rf.final, rf.final / csv.name, 0.0, to_s(stop - s.time.start))
+        result.skipped = list(analysis.skipped)
+        error: BaseException | None = None
+        with _stop_signals() as fired:
+            t0 = time.perf_counter()
+            try:
+                try:
+                    execution.run()
+                finally:
+                    result.setup_s, result.wall_s = execution.setup_wall_s, execution.run_wall_s
+                    manifest.update(_timings(result, execution, recorder, t0))
+                manifest["status"] = "completed"
+                analysis.run(csv, rf.path, manifest, result)
+            except BaseException as e:  # every way out ends in a final state
+                error = e
+                manifest.update(_final_state(e, fired))
+                if manifest["status"] == "failed":
+                    analysis.run_partial(csv, rf.path)
+            finally:
+                manifest["fmus"] = _fmu_hashes(plan)
+                if pacer is not None:
+                    manifest["realtime"] = {"factor": realtime, **pacer.stats.as_dict()}
+                    result.overruns = pacer.stats.as_dict()
+                names = (p.name for p in rf.path.iterdir() if p.name != "manifest.json")
+                manifest["outputs"] = sorted(names)
+                write_json(rf.path / "manifest.json", manifest)
+                rf.publish()
+    if error is not None:
+        if isinstance(error, KeyboardInterrupt | _Terminate):
+            raise RunStopped(manifest["status"], fired.get("signal", "SIGINT")) from None
+        raise error
     return result
 
 
-def _analyse(plan: Plan, csv: Path, folder: Path) -> tuple[dict, list[Path]]:
-    """Metrics and plots of what the CSV holds; those whose window starts after its last row
-    are skipped (a run shortened with --stop, or one that failed)."""
-    from cosim.recording import read_csv
-    from cosim.report import write_report
-    from cosim.scenario.specs import metric_specs, plot_specs
-
-    s = plan.scenario
-    if not s.metrics and not s.plots:
-        return {}, []
-    rec = read_csv(csv)
-    end_s = float(rec.time[-1]) if len(rec) else 0.0
-    plots = [p for p in plot_specs(s) if p.start < end_s]
-    specs = [m for m in metric_specs(s) if m.start < end_s]
-    metrics = write_report(folder, rec, specs, plots, s.description or s.name)
-    return metrics, [folder / f"{p.name}.png" for p in plots]
+def _timings(result: RunResult, execution: Execution, recorder: CsvRecorder, t0: float) -> dict:
+    return {
+        "wall_time_s": time.perf_counter() - t0,
+        "setup_time_s": result.setup_s,
+        "simulation_wall_time_s": result.wall_s,
+        "real_time_factor": result.real_time_factor,
+        "steps": execution.step_counts(),
+        "rows_recorded": recorder.rows,
+    }
 
 
-def _analyse_partial(plan: Plan, csv: Path, folder: Path) -> None:
-    """After a failure: plots of what was recorded, if there is anything to show."""
-    try:
-        _analyse(plan, csv, folder)
-    except Exception:  # the run's own error is what matters; the CSV stays either way
-        pass
+def _final_state(e: BaseException, fired: dict) -> dict:
+    """Manifest fields of a run that did not complete."""
+    if isinstance(e, KeyboardInterrupt):
+        return {"status": "interrupted", "error": "interrupted (SIGINT)"}
+    if isinstance(e, _Terminate) or fired.get("signal") in ("SIGTERM", "SIGHUP"):
+        return {"status": "terminated", "error": f"terminated by {fired.get('signal')}"}
+    if isinstance(e, LinkError):
+        return {"status": "peer_lost", "error": str(e)}
+    if isinstance(e, CosimError):
+        return {"status": "failed", "error": str(e)}
+    return {"status": "failed", "error": f"internal error: {type(e).__name__}: {e}"}
 
 
 def _manifest(plan: Plan, stop_ns: int) -> dict:
@@ -162,16 +234,44 @@ def _versions() -> dict:
 
 
 def _fmu_hashes(plan: Plan) -> dict:
+    """Provenance of every FMU a unit ran: `path` in its UnitDescription.info (after setup)."""
     hashes = {}
     for name, e in plan.system.units.items():
-        path = getattr(e.unit, "fmu_path", None) or getattr(e.unit, "path", None)
+        try:
+            path = e.unit.describe().info.get("path")
+        except Exception:  # noqa: BLE001 - a unit that cannot describe itself has no FMU to name
+            continue
         if path and Path(path).is_file():
             digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
             hashes[name] = {"file": Path(path).name, "sha256": digest}
     return hashes
 
 
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
-    tmp.replace(path)
+def preflight(plan: Plan, stop_ns: int | None = None) -> AnalysisPlan:
+    """Everything `cosim run` checks before it touches the results folder, and `cosim validate`
+    with it: the stop (given or the scenario's) against the units' periods, every metric and
+    plot setting (ScenarioError listing all problems). Returns the checked analysis."""
+    from cosim.algorithms.gauss_seidel import GaussSeidel
+    from cosim.errors import Problem, ScenarioError
+    from cosim.report import AnalysisPlan
+
+    s = plan.scenario
+    stop = stop_ns if stop_ns is not None else s.time.stop
+    algo = GaussSeidel()
+    for name, entry in plan.system.units.items():
+        algo.add_unit(name, entry)
+    found = algo.check_stop(s.time.start, stop)
+    problems = [Problem(str(plan.file), "time.stop", message) for message in found]
+    try:
+        analysis = AnalysisPlan.of(plan, stop)
+    except ScenarioError as e:
+        problems += e.problems
+    for name, variant in plan.variants.items():
+        try:
+            preflight(variant, stop_ns)
+        except ScenarioError as e:
+            where = f"compare.variants.{name}"
+            problems += [Problem(p.file, f"{where}: {p.path}", p.message) for p in e.problems]
+    if problems:
+        raise ScenarioError(problems)
+    return analysis

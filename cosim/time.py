@@ -6,6 +6,7 @@ without rounding drift, and two processes agree bit for bit on every instant.
 
 from __future__ import annotations
 
+import math
 import re
 
 NS_PER_S = 1_000_000_000
@@ -19,7 +20,10 @@ _UNIT_NS = {
     "min": 60 * NS_PER_S,
     "h": 3600 * NS_PER_S,
 }
-_DURATION = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([a-zµ]*)\s*$")
+_DURATION = re.compile(
+    r"^[ \t]*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)[ \t]*([a-zµ]*)[ \t]*$"
+)
+MAX_NS = 2**63 - 1  # int64 nanoseconds, as libcosim: about 292 years
 
 
 def to_ns(seconds: float) -> int:
@@ -35,11 +39,26 @@ def to_s(ns: int) -> float:
 def parse_duration(value: object) -> int:
     """Parse a duration: a number (seconds) or a string with a unit ('1 ms', '34.483 ms').
 
-    Returns nanoseconds. Raises ValueError naming what was expected.
+    Returns nanoseconds. Raises ValueError naming what was expected (also for values that are
+    not finite or do not fit int64 nanoseconds). Digits are ASCII only.
     """
+    return _bounded(_parse(value), value)
+
+
+def _bounded(ns: int, value: object) -> int:
+    if abs(ns) > MAX_NS:
+        raise ValueError(f"duration {value!r} is too large (at most {MAX_NS // NS_PER_S} s)")
+    return ns
+
+
+def _parse(value: object) -> int:
     if isinstance(value, bool):
         raise ValueError(f"expected a duration such as '1 ms' or 0.5 (seconds), got {value!r}")
     if isinstance(value, int | float):
+        if not math.isfinite(value):
+            raise ValueError(f"expected a finite duration, got {value!r}")
+        if abs(value) > MAX_NS / NS_PER_S:
+            raise ValueError(f"duration {value!r} is too large (at most {MAX_NS // NS_PER_S} s)")
         return to_ns(float(value))
     if isinstance(value, str):
         m = _DURATION.match(value)
@@ -58,7 +77,10 @@ def parse_duration(value: object) -> int:
 def _exact_ns(number: str, scale: int) -> int:
     from decimal import Decimal
 
-    return int((Decimal(number) * scale).to_integral_value())
+    value = Decimal(number) * scale
+    if not value.is_finite() or abs(value) > MAX_NS:
+        raise ValueError(f"duration {number!r} is too large (at most {MAX_NS // NS_PER_S} s)")
+    return int(value.to_integral_value())
 
 
 def format_ns(ns: int) -> str:

@@ -22,6 +22,17 @@ Output timing (`UnitDescription.feedthrough`):
     False -> after do_step(t, dt) the outputs are the values at t + dt and depend only on the
              unit's state (plants). Such a unit breaks algebraic loops.
 
+Initialisation (what the master guarantees before the first step; libcosim does the same):
+    setup() and the initial inputs of every unit first; then connected outputs propagate in
+    dependency order: a unit without feedthrough must report its initial outputs after setup()
+    (they depend on its state only); feedthrough units get their connected inputs and start,
+    in topological order; units without feedthrough get theirs last and start.
+
+The stop: at the stop instant the feedthrough units due then step (their outputs AT the stop);
+a unit without feedthrough never steps past the stop: if its period does not divide the run
+its last step is shorter and ends at the stop, unless `fixed_step` says it cannot (then the
+run is refused before it starts).
+
 Failure contract: any exception raised by a unit method makes the unit broken. The master wraps
 it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit (end must not
 raise), and keeps what was recorded. `get_outputs` must return arrays the caller may keep: the
@@ -69,6 +80,7 @@ class UnitDescription:
     outputs: tuple[Port, ...] = ()
     parameters: tuple[Port, ...] = ()
     feedthrough: bool = True
+    fixed_step: bool = False  # True: do_step only with dt = period (no shortened last step)
     kind: str = ""
     info: Mapping[str, Any] = field(default_factory=dict)
 

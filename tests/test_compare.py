@@ -10,8 +10,8 @@ import pytest
 
 from cosim.compare import run_comparison
 from cosim.errors import ScenarioError
-from cosim.report import format_number
 from cosim.scenario.apply import plan_scenario
+from cosim.tables import format_number
 
 BASE = """
 name: cmp

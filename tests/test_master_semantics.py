@@ -3,6 +3,8 @@ rule, whole-system state and failures that are not a unit's."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -31,8 +33,8 @@ class Accumulator(MockUnit):
 
 def loop_system() -> tuple[SystemStructure, dict[str, MockUnit]]:
     """
-        source (1 ms, y = sin(100 t)) --> ctrl (1 ms, accumulates) --> plant (2 ms, no
-        feedthrough, y(t + dt) = u(t) + t + dt)
+    source (1 ms, y = sin(100 t)) --> ctrl (1 ms, accumulates) --> plant (2 ms, no
+    feedthrough, y(t + dt) = u(t) + t + dt)
     """
     src = MockUnit("source", fn=lambda t, u: {"y": np.array([np.sin(100.0 * t)])})
     ctrl = Accumulator("ctrl")
@@ -87,9 +89,7 @@ def test_initial_values_propagate_before_start_in_dependency_order():
     """
     src = MockUnit("source", fn=lambda t, u: {"y": np.array([5.0 + t])})
     plant = MockUnit("plant", inputs={"u": 1}, feedthrough=False, fn=lambda t, u: {"y": [7.0]})
-    ctrl = MockUnit(
-        "ctrl", inputs={"a": 1, "b": 1}, fn=lambda t, u: {"y": u["a"] + 10 * u["b"]}
-    )
+    ctrl = MockUnit("ctrl", inputs={"a": 1, "b": 1}, fn=lambda t, u: {"y": u["a"] + 10 * u["b"]})
     sink = MockUnit("sink", inputs={"u": 1})
     system = SystemStructure()
     for unit in (sink, plant, ctrl, src):  # scenario order is not the dependency order
@@ -106,9 +106,34 @@ def test_initial_values_propagate_before_start_in_dependency_order():
     assert sink.log[0][2]["u"][0] == 5.002 + 70.0  # the first step agrees with the start
 
 
-def test_a_plant_whose_period_does_not_divide_the_run_is_refused():
+def test_a_plant_whose_period_does_not_divide_the_run_ends_its_last_step_at_the_stop(tmp_path):
+    """robot (3 ms, no feedthrough) over 10 ms: steps at 0, 3, 6 ms and a 1 ms step at 9 ms,
+    never past the stop; the last row holds its value at 10 ms."""
+    robot = MockUnit("robot", feedthrough=False)  # y = t + dt after a step
+    sensor = MockUnit("sensor")  # feedthrough, 3 ms: holds its value of 9 ms at the stop
     system = SystemStructure()
-    system.add(MockUnit("robot", feedthrough=False), 3 * MS)
+    system.add(robot, 3 * MS)
+    system.add(sensor, 3 * MS)
+    path = tmp_path / "ts.csv"
+    Execution(system, 0, 10 * MS, [CsvRecorder(path, [("robot", "y"), ("sensor", "y")], MS)]).run()
+    assert [(round(t * 1e3), round(dt * 1e3)) for t, dt, _ in robot.log] == [
+        (0, 3),
+        (3, 3),
+        (6, 3),
+        (9, 1),
+    ]
+    rec = read_csv(path)
+    assert rec.time[-1] == 0.01 and rec.signal("robot.y")[-1, 0] == pytest.approx(0.01, abs=1e-15)
+    assert rec.signal("sensor.y")[-1, 0] == 0.009
+
+
+def test_a_fixed_step_plant_that_cannot_land_on_the_stop_is_refused():
+    class FixedStep(MockUnit):
+        def describe(self):
+            return replace(super().describe(), fixed_step=True)
+
+    system = SystemStructure()
+    system.add(FixedStep("robot", feedthrough=False), 3 * MS)
     system.add(MockUnit("sensor"), 3 * MS)  # feedthrough: holds its last value, allowed
     with pytest.raises(WiringError) as err:
         Execution(system, 0, 10 * MS)
@@ -179,10 +204,10 @@ def test_whole_system_save_and_restore_replays_the_same_values():
 
 def partition_parts():
     """
-        computer 1                     |  computer 2 (behind the queue)
-        ref (1 ms) --> ctrl (1 ms) ----+--> arm (1 ms, no feedthrough) --> y
-                        ^--------------+------ arm.y
-                        ^--------------+------ cart.y  <-- cart (2 ms, no feedthrough)
+    computer 1                     |  computer 2 (behind the queue)
+    ref (1 ms) --> ctrl (1 ms) ----+--> arm (1 ms, no feedthrough) --> y
+                    ^--------------+------ arm.y
+                    ^--------------+------ cart.y  <-- cart (2 ms, no feedthrough)
     """
     ref = MockUnit("ref", fn=lambda t, u: {"y": np.array([np.sin(30 * t)])})
     ctrl = MockUnit(

@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from cosim.metrics import MetricSpec, compute_metrics, write_metrics
-from cosim.recording import Recording, column_names, read_csv, write_csv
-from cosim.report import comparison_table, format_number, metrics_markdown, rank_runs
+from cosim.metrics import MetricSpec, compute_metrics
+from cosim.recording import Recording, UnknownSignalError, column_names, read_csv, write_csv
+from cosim.report import write_metrics
+from cosim.tables import comparison_table, format_number, metrics_markdown, rank_runs
 
 
 def uniform_time(n: int, dt_ns: int = 1_000_000) -> np.ndarray:
@@ -97,8 +98,9 @@ def test_vector_indices_must_run_from_one(tmp_path):
 
 def test_unknown_signal_lists_the_known_names():
     rec = Recording(uniform_time(3), {"robot.q": np.zeros((3, 6))})
-    with pytest.raises(KeyError, match="robot.q"):
+    with pytest.raises(UnknownSignalError, match="robot.q"):
         rec.signal("robot.qd")
+    assert not isinstance(UnknownSignalError("x"), KeyError)  # a user's typo, not a bug
 
 
 def test_window_selects_exactly_the_rows_in_the_closed_interval():

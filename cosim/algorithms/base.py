@@ -4,7 +4,7 @@ An Execution owns time, observers and the error policy; an Algorithm owns the un
 state and decides who steps when and what each unit reads. The call sequence::
 
     algo.add_unit(name, entry)* ; algo.connect(connection)*
-    algo.initialize(start_ns)               setup, initial values propagated, start
+    algo.initialize(start_ns, stop_ns)      setup, initial values propagated, start
     repeat while algo.next_time() < stop:
         algo.step(t)                        step every unit due at t
     algo.step(stop, final=True)             evaluate what is valid at the stop instant
@@ -39,8 +39,9 @@ class Algorithm(ABC):
         """Take a connection between two added units (before initialize)."""
 
     @abstractmethod
-    def initialize(self, start_ns: int) -> None:
-        """Set up every unit, propagate initial values, start every unit."""
+    def initialize(self, start_ns: int, stop_ns: int | None = None) -> None:
+        """Set up every unit, propagate initial values, start every unit. `stop_ns`: the
+        stop no unit may step past (None: open-ended, as a partition served from outside)."""
 
     @abstractmethod
     def next_time(self) -> int:

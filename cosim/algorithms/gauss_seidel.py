@@ -15,9 +15,10 @@ state only); feedthrough units then get their connected inputs and start in topo
 units without feedthrough get theirs last and start. A feedthrough source that has not started
 yet when a reader starts (a `delay` connection back up the order) leaves the start value.
 
-At the stop instant only feedthrough units due then step (their values AT the stop); a unit
-without feedthrough already holds its value at the stop and must not step past it, so its
-period must divide the run (`check_stop`).
+At the stop instant only feedthrough units due then step (their values AT the stop). A unit
+without feedthrough never steps past the stop: when its period does not divide the run, its
+last step is shortened to end at the stop; a unit that declares `fixed_step` cannot, and such
+a run is refused before it starts (`check_stop`).
 """
 
 from __future__ import annotations
@@ -73,6 +74,7 @@ class GaussSeidel(Algorithm):
         self._set_up: list[_Slot] = []
         self._known: set[str] = set()
         self.start_ns = 0
+        self.stop_ns: int | None = None
 
     # -- building ------------------------------------------------------------------------
     def add_unit(self, name: str, entry: UnitEntry) -> None:
@@ -91,23 +93,24 @@ class GaussSeidel(Algorithm):
         return step_order(self.system)
 
     def check_stop(self, start_ns: int, stop_ns: int) -> list[str]:
-        """Units without feedthrough must land on the stop: their step yields t + dt."""
+        """A unit without feedthrough and with `fixed_step` must land on the stop."""
         problems = []
         span = stop_ns - start_ns
         for name, entry in self.system.units.items():
-            p = entry.period_ns
-            if not entry.description.feedthrough and span % p:
+            p, desc = entry.period_ns, entry.description
+            if not desc.feedthrough and desc.fixed_step and span % p:
                 below = start_ns + (span // p) * p
                 problems.append(
                     f"unit {name!r}: its period {format_ns(p)} does not divide the run "
-                    f"{format_ns(start_ns)} .. {format_ns(stop_ns)}; a unit without "
-                    f"feedthrough would step past the stop (nearest stops: "
-                    f"{format_ns(below)}, {format_ns(below + p)})"
+                    f"{format_ns(start_ns)} .. {format_ns(stop_ns)} and it cannot shorten its last "
+                    f"step (fixed_step); nearest stops: "
+                    f"{format_ns(below)}, {format_ns(below + p)}"
                 )
         return problems
 
     # -- initialisation ------------------------------------------------------------------
-    def initialize(self, start_ns: int) -> None:
+    def initialize(self, start_ns: int, stop_ns: int | None = None) -> None:
+        self.stop_ns = stop_ns
         self.setup_units(start_ns)
         self.start_units()
 
@@ -120,7 +123,7 @@ class GaussSeidel(Algorithm):
             slot.next_ns = start_ns
             self._set_up.append(slot)
             self._guard(slot, start_ns, self._setup, slot)
-        self._known: set[str] = set()
+        self._known = set()
         for slot in self._order:
             if not slot.feedthrough:
                 self._guard(slot, start_ns, self._read_initial, slot)
@@ -171,6 +174,9 @@ class GaussSeidel(Algorithm):
         if slot.sources:
             unit.set_inputs({dst: src.read(port, t, dl) for dst, src, port, dl in slot.sources})
         dt = slot.period_ns
+        stop = self.stop_ns
+        if not slot.feedthrough and stop is not None and t + dt > stop:
+            dt = stop - t  # the last step ends at the stop (module docstring)
         unit.do_step(t, dt)
         slot.prev_outputs = slot.outputs
         slot.outputs = unit.get_outputs()

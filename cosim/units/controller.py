@@ -34,7 +34,11 @@ class ControllerUnit(Unit):
             parameters=self.step.parameters,
             feedthrough=True,
             kind="controller",
-            info={"controller": self.step.name, "fmi": self.fmi_version},
+            info={
+                "controller": self.step.name,
+                "fmi": self.fmi_version,
+                "path": str(self.fmu_path) if self.fmu_path else "",  # known after setup
+            },
         )
 
     @property
