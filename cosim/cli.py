@@ -92,6 +92,7 @@ def _stop_ns(text: str | None, start_ns: int) -> int | None:
 
 def _run(args: argparse.Namespace) -> int:
     from cosim.compare import slug
+    from cosim.results_folder import child
     from cosim.run import run_plan
     from cosim.scenario.apply import plan_scenario
 
@@ -99,7 +100,7 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError(f"--realtime: FACTOR must be > 0, got {args.realtime:g}")
     plan = plan_scenario(args.scenario)
     stop = _stop_ns(args.stop, plan.scenario.time.start)
-    folder = args.output or Path("results") / plan.scenario.name
+    folder = args.output or child(Path("results"), plan.scenario.name)
     if plan.variants and args.variant is None:
         return _compare(plan, folder, not args.quiet, stop)
     if args.variant is not None:

@@ -77,7 +77,7 @@ class CsvRecorder:
         except OSError as e:
             raise self._error(e, "cannot create") from e
         self._lines.append(",".join(self.header(execution)))
-        self._write()
+        self._write(count_rows=False)
         self._next_ns = execution.start_ns
         self._last_flush = time.monotonic()
 
@@ -99,49 +99,36 @@ class CsvRecorder:
             self._flush()
 
     def _flush(self) -> None:
-        """Write the buffered rows as complete lines (header counted apart)."""
-        n = len(self._lines)
-        if n:
-            self._write()
-            self.rows += n
+        """Write the buffered rows as complete lines."""
+        if self._lines:
+            self._write(count_rows=True)
             self._last_flush = time.monotonic()
 
-    def _write(self) -> None:
+    def _write(self, count_rows: bool) -> None:
+        """One chunk of complete lines; after a failed write the file is cut back to its last
+        complete line, `rows` counts exactly the rows on disk, and RecorderError names why."""
+        assert self._fd is not None
         data = ("\n".join(self._lines) + "\n").encode("ascii")
+        n = len(self._lines)
         self._lines.clear()
-        assert self._fd is not None
-        view = memoryview(data)
+        start = os.lseek(self._fd, 0, os.SEEK_CUR)
+        view, sent = memoryview(data), 0
         try:
-            while view:
-                written = os.write(self._fd, view)
-                view = view[written:]
+            while sent < len(data):
+                sent += os.write(self._fd, view[sent:])
         except OSError as e:
-            if len(view) < len(data):  # part of a row reached the file: cut it off again
-                self._truncate()
+            kept = data.rfind(b"\n", 0, sent) + 1
+            if kept != sent:  # part of a row reached the file: cut it off again
+                try:
+                    os.ftruncate(self._fd, start + kept)
+                    os.lseek(self._fd, start + kept, os.SEEK_SET)
+                except OSError:
+                    pass
+            if count_rows:
+                self.rows += data[:kept].count(b"\n")
             raise self._error(e, "cannot write") from e
-
-    def _truncate(self) -> None:
-        """After a partial write: cut the file back to its last complete line."""
-        assert self._fd is not None
-        try:
-            end = os.lseek(self._fd, 0, os.SEEK_CUR)
-            os.ftruncate(self._fd, self._last_newline(end))
-        except OSError:
-            pass
-
-    def _last_newline(self, end: int) -> int:
-        """Offset just after the last complete line at or before `end` (0 if none)."""
-        assert self._fd is not None
-        step = 4096
-        pos = end
-        while pos > 0:
-            start = max(0, pos - step)
-            chunk = os.pread(self._fd, pos - start, start)
-            k = chunk.rfind(b"\n")
-            if k >= 0:
-                return start + k + 1
-            pos = start
-        return 0
+        if count_rows:
+            self.rows += n
 
     def _error(self, e: OSError, what: str) -> RecorderError:
         reason = _REASONS.get(e.errno or 0, e.strerror or str(e))
