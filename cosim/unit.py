@@ -80,9 +80,9 @@ class UnitDescription:
     outputs: tuple[Port, ...] = ()
     parameters: tuple[Port, ...] = ()
     feedthrough: bool = True
-    fixed_step: bool = False  # True: do_step only with dt = period (no shortened last step)
     kind: str = ""
     info: Mapping[str, Any] = field(default_factory=dict)
+    fixed_step: bool = False  # True: do_step only with dt = period (no shortened last step)
 
     def input(self, name: str) -> Port:
         return _find(self.inputs, name, "input")
