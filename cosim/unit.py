@@ -25,8 +25,10 @@ Output timing (`UnitDescription.feedthrough`):
 Initialisation (what the master guarantees before the first step; libcosim does the same):
     setup() and the initial inputs of every unit first; then connected outputs propagate in
     dependency order: a unit without feedthrough must report its initial outputs after setup()
-    (they depend on its state only); feedthrough units get their connected inputs and start,
-    in topological order; units without feedthrough get theirs last and start.
+    (they depend on its state only) and every reader gets them; feedthrough units get their
+    connected inputs and start, in topological order, passing their outputs on to feedthrough
+    readers; units without feedthrough start last, from their own initial inputs for what
+    feedthrough units feed them (those outputs are first valid after the step at the start).
 
 The stop: at the stop instant the feedthrough units due then step (their outputs AT the stop);
 a unit without feedthrough never steps past the stop: if its period does not divide the run

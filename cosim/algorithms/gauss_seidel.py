@@ -9,11 +9,16 @@ sample-and-hold; the one read rule (`_Slot.read`) gives, for an output at instan
   previous value, the one at its last time <= t (never a value from the future);
 - through a `delay` connection, a feedthrough source that stepped AT t: its value from before t.
 
-Initialisation propagates initial values in dependency order, as libcosim does before its
-first step: units without feedthrough report their initial outputs after setup (they depend on
-state only); feedthrough units then get their connected inputs and start in topological order;
-units without feedthrough get theirs last and start. A feedthrough source that has not started
-yet when a reader starts (a `delay` connection back up the order) leaves the start value.
+Initialisation propagates initial values in dependency order before the first step (libcosim
+does so before `start_simulation`): units without feedthrough report their initial outputs
+after setup (their state: valid at the start by definition) and every reader gets them; then
+feedthrough units get their connected inputs and start, in topological order, and pass their
+outputs on to feedthrough readers. A unit without feedthrough does not get a feedthrough
+unit's output before its own start: that output is first computed by the step at the start
+time (before it, an FMU reports placeholders), and a plant would integrate from it (its
+initial acceleration); it starts from its initial inputs and sees the value at its first step.
+A source that has not started when a reader does (a `delay` back up the order) leaves the
+start value.
 
 At the stop instant only feedthrough units due then step (their values AT the stop). A unit
 without feedthrough never steps past the stop: when its period does not divide the run, its
@@ -149,7 +154,11 @@ class GaussSeidel(Algorithm):
 
     def _start(self, slot: _Slot, known: set[str]) -> None:
         unit = slot.entry.unit
-        values = {dst: src.outputs[port] for dst, src, port, _ in slot.sources if src.name in known}
+        values = {
+            dst: src.outputs[port]
+            for dst, src, port, _ in slot.sources
+            if src.name in known and (slot.feedthrough or not src.feedthrough)
+        }
         if values:
             unit.set_inputs(values)
         unit.start()
