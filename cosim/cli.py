@@ -226,14 +226,14 @@ def _describe(args: argparse.Namespace) -> int:
         except yaml.YAMLError:
             raise UsageError(f"--option {key}: not a YAML value: {value!r}") from None
     try:
-        title, desc = describe_name(args.name, options)
+        described = describe_name(args.name, options)
     except CosimError:
         raise
     except (ValueError, TypeError, OSError) as e:  # a kind that needs options to be built
         raise UsageError(
             f"{args.name} cannot be described with these options: {e} (give them with --option)"
         ) from None
-    print(format_description(title, desc))
+    print(format_description(*described))
     return EXIT_OK
 
 
