@@ -49,6 +49,9 @@ class ScenarioError(CosimError):
 
     def __init__(self, problems: list[Problem]):
         self.problems = list(problems)
+        if len(self.problems) == 1:  # one mistake, one line
+            super().__init__(str(self.problems[0]))
+            return
         lines = [f"{len(self.problems)} problem(s) in scenario:"]
         lines += [f"  - {p}" for p in self.problems]
         super().__init__("\n".join(lines))
