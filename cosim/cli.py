@@ -230,7 +230,9 @@ def _describe(args: argparse.Namespace) -> int:
     except ScenarioError as e:  # options a kind needs, or ones it refuses: a usage matter
         where = f"units.{args.name}."
         said = "; ".join(f"{p.path.removeprefix(where)}: {p.message}" for p in e.problems)
-        raise UsageError(f"describe {args.name}: {said} (give options with --option KEY=VALUE)")
+        raise UsageError(
+            f"describe {args.name}: {said} (give options with --option KEY=VALUE)"
+        ) from None
     except CosimError:
         raise
     except (ValueError, TypeError, OSError) as e:  # a kind that needs options to be built
