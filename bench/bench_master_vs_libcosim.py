@@ -38,7 +38,9 @@ def run_ours(path, n_units: int, steps: int) -> tuple[float, np.ndarray]:
         system.add(unit, DT_NS, initial_inputs={"r": np.ones(6)} if i == 0 else {})
     for i in range(n_units - 1):
         system.connect(f"pid{i}", "u", f"pid{i + 1}", "r", delay=True)
-    execution = Execution(system, 0, steps * DT_NS)
+    # our master also evaluates feedthrough units AT the stop: `steps` doSteps end at
+    # (steps - 1) ms, the last one libcosim's simulate_until(steps ms) makes
+    execution = Execution(system, 0, (steps - 1) * DT_NS)
     t0 = time.perf_counter()
     execution.run()
     wall = time.perf_counter() - t0
