@@ -9,6 +9,7 @@ scenario from its kind is cosim.scenario.preflight.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterator, Mapping
 from importlib.metadata import EntryPoint, entry_points
 
@@ -17,8 +18,16 @@ from cosim.kind import ENTRY_POINT_GROUP, KindError, UnitKind
 __all__ = ["KINDS", "KindError", "kind_names", "load_kind", "owners_of_key"]
 
 
+_FOUND: dict[tuple[str, ...], dict[str, EntryPoint]] = {}
+
+
 def _entry_points() -> dict[str, EntryPoint]:
-    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    """The registered kinds, looked up once per search path (a lookup scans every installed
+    distribution's metadata: ~10 ms)."""
+    key = tuple(sys.path)
+    if key not in _FOUND:
+        _FOUND[key] = {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    return _FOUND[key]
 
 
 def kind_names() -> list[str]:
