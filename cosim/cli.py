@@ -14,6 +14,7 @@ EXAMPLES = """examples:
   cosim run scenarios/serial_smc.yaml --realtime  paced to the wall clock, overruns reported
   cosim validate scenarios/*.yaml                 check scenarios without running them
   cosim run scenarios/pbvs_case1.yaml             a comparison: every variant, then the tables
+  cosim run scenarios/pbvs_split.yaml --spawn     every partition as its own process (Zenoh)
   cosim export smc --fmi 2 -o out/                standalone FMI 2.0 co-simulation FMU
   cosim export smc --fmi 3 -o out/                the same controller as FMI 3.0
   cosim list                                      controllers and unit kinds
@@ -51,6 +52,10 @@ def _parser() -> argparse.ArgumentParser:
         metavar="FACTOR",
         help="pace to the wall clock (hardware in the loop); FACTOR 2 = twice real time",
     )
+    split = r.add_mutually_exclusive_group()
+    split.add_argument("--part", metavar="NAME", help="run one partition; peers over Zenoh")
+    split.add_argument("--spawn", action="store_true", help="one local process per partition")
+    split.add_argument("--merge", action="store_true", help="merge partition folders gathered")
     v = sub.add_parser(
         "validate",
         help="check scenarios without running them",
@@ -99,6 +104,10 @@ def _run(args: argparse.Namespace) -> int:
     plan = plan_scenario(args.scenario)
     stop = parse_duration(args.stop) if args.stop else None
     folder = args.output or Path("results") / plan.scenario.name
+    if args.part or args.spawn or args.merge:
+        from cosim.links.runner import run_cli
+
+        return run_cli(plan, folder, args)
     if plan.variants and args.variant is None:
         return _compare(plan, folder, not args.quiet, stop)
     if args.variant is not None:

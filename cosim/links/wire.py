@@ -5,7 +5,7 @@ One message is a fixed 24-byte little-endian header followed by `count` float64 
     offset size  field
     0      2     magic    b"AF"
     2      1     version  WIRE_VERSION (1); a breaking change bumps it and the key segment
-    3      1     kind     Kind: SAMPLE, EVENT, HELLO, DONE, ABORT
+    3      1     kind     Kind: SAMPLE, EVENT, HELLO, DONE, ABORT, REQUEST
     4      2     flags    Flag bits; undefined bits must be 0
     6      2     count    number of float64 values that follow (the length of the payload)
     8      8     seq      uint64, per publisher, +1 per message (gaps are visible)
@@ -51,13 +51,15 @@ _log = logging.getLogger(__name__)
 class Kind(IntEnum):
     """What a message is. SAMPLE: a unit's crossing outputs at t_ns; EVENT: an event raised at
     t_ns (values: its payload); HELLO: a partition is ready (t_ns: its start time); DONE: a
-    partition finished at t_ns; ABORT: a partition stopped early at t_ns (values: reason code)."""
+    partition finished at t_ns; ABORT: a partition stopped early at t_ns (values: reason code);
+    REQUEST: a reader asks for the SAMPLE numbered seq (t_ns: the reader's current time)."""
 
     SAMPLE = 1
     EVENT = 2
     HELLO = 3
     DONE = 4
     ABORT = 5
+    REQUEST = 6
 
 
 class Flag(IntFlag):
@@ -190,15 +192,21 @@ def run_id(scenario: str, tag: str = "") -> str:
     return f"{name}.{check_chunk(tag, 'run tag')}" if tag else name
 
 
-def key(run: str, channel: str, name: str) -> str:
-    """``afp-cosim/v1/<run>/<channel>/<name>`` with every chunk checked."""
-    parts = (check_chunk(run, "run id"), check_chunk(channel, "channel"), check_chunk(name))
+def key(run: str, channel: str, *names: str) -> str:
+    """``afp-cosim/v1/<run>/<channel>/<name>[/<name>...]`` with every chunk checked."""
+    parts = [check_chunk(run, "run id"), check_chunk(channel, "channel")]
+    parts += [check_chunk(n) for n in names]
     return f"{KEY_ROOT}/v{WIRE_VERSION}/" + "/".join(parts)
 
 
 def sample_key(run: str, unit: str) -> str:
     """Where a unit's crossing outputs are published (one message per step)."""
     return key(run, "out", unit)
+
+
+def request_key(run: str, unit: str, reader: str) -> str:
+    """Where partition `reader` asks for numbered samples of `unit` (cosim.links.exchange)."""
+    return key(run, "req", unit, reader)
 
 
 def event_key(run: str, event: str) -> str:
@@ -214,6 +222,11 @@ def control_key(run: str, partition: str) -> str:
 def alive_key(run: str, partition: str) -> str:
     """The liveliness token of one partition (peer loss detection)."""
     return key(run, "alive", partition)
+
+
+def alive_pattern(run: str) -> str:
+    """Every partition's liveliness token of one run: ``.../alive/*``."""
+    return f"{KEY_ROOT}/v{WIRE_VERSION}/{check_chunk(run, 'run id')}/alive/*"
 
 
 def run_prefix(run: str) -> str:

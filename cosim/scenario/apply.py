@@ -15,7 +15,9 @@ import numpy as np
 
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
 from cosim.errors import ScenarioError
+from cosim.scenario.events import add_events, event_signals
 from cosim.scenario.loader import load_scenario
+from cosim.scenario.partitions import check_partitions, crossing_loops, owners
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
 from cosim.system import Connection, SystemStructure, check_connection
@@ -60,15 +62,19 @@ def wire(scenario: Scenario, data: dict, path: Path, problems: Problems) -> Plan
         _add_unit(system, name, cfg, scenario, path.parent, problems)
         if name not in system.units:  # its problem is reported; do not repeat it per reference
             problems.broken_units.add(name)
+    add_events(system, scenario, problems)
     for i, item in enumerate(scenario.connections):
         _connect(system, item, f"connections[{i}]", problems)
     try:
         step_order(system)
     except AlgebraicLoopError as e:
-        problems.add("connections", str(e))
+        across = crossing_loops(system, e.loop, owners(scenario))
+        problems.add("partitions" if across else "connections", across or str(e))
+    check_partitions(scenario, system, path.parent, problems)
     plan = Plan(scenario, path, data, system)
     plan.record_period_ns = scenario.record.period or scenario.time.step
     plan.record = _record_signals(scenario, system, problems)
+    plan.record += event_signals(system, plan.record)
     if problems:
         raise ScenarioError(problems)
     return plan

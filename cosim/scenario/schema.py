@@ -101,3 +101,8 @@ class Scenario:
     metrics: dict[str, MetricConfig] = field(default_factory=dict)
     plots: dict[str, PlotConfig] = field(default_factory=dict)
     compare: CompareConfig | None = None  # run variants and compare them (cosim.compare)
+    partitions: dict[str, list[str]] = field(default_factory=dict)  # computer -> its units
+    link: dict[str, Any] | None = None  # how partitions reach each other (checked in
+    # cosim.scenario.partitions, with key paths)
+    events: dict[str, Any] = field(default_factory=dict)  # name -> condition or time
+    # (checked in cosim.scenario.events)

@@ -1,0 +1,65 @@
+"""The event unit: evaluates a condition (or a time) and latches `raised` at that instant.
+
+Built by cosim.scenario.events from the `events:` section. Feedthrough: after do_step(t) its
+outputs are the values AT t, from the inputs at t, so a reader at t (a `start` input, a unit on
+another computer) sees the event at the very instant it was raised. Once raised it stays
+raised: an event is an instant, not a level that could chatter.
+
+Lifecycle as every unit (cosim.unit). `raised_ns` is the raising instant (None before), for
+the manifest.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from cosim.unit import Port, Unit, UnitDescription
+
+
+class EventUnit(Unit):
+    """Outputs `raised` (0 or 1) and `at` (raising time in s, 0 before)."""
+
+    def __init__(self, name: str, condition, at_ns: int | None, sizes: dict):
+        super().__init__(name)
+        self.condition = condition
+        self.at_ns = at_ns
+        self.sizes = sizes
+        self.raised_ns: int | None = None
+        self._env: dict[str, np.ndarray] = {}
+
+    def describe(self) -> UnitDescription:
+        from cosim.scenario.events import input_name
+
+        inputs = tuple(
+            Port(input_name(u, p), n, "", f"{u}.{p}") for (u, p), n in self.sizes.items()
+        )
+        return UnitDescription(
+            inputs=inputs,
+            outputs=(
+                Port("raised", 1, "", "1 from the instant the event was raised on"),
+                Port("at", 1, "s", "simulation time the event was raised at (0 before)"),
+            ),
+            feedthrough=True,
+            kind="event",
+            info={"when": self.condition.text if self.condition else None, "at_ns": self.at_ns},
+        )
+
+    def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
+        self.raised_ns = None
+        self._env = {p.name: p.start_value() for p in self.describe().inputs}
+
+    def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
+        self._env.update(values)
+
+    def do_step(self, t_ns: int, dt_ns: int) -> None:
+        if self.raised_ns is not None or (self.at_ns is not None and t_ns < self.at_ns):
+            return
+        if self.condition is None or self.condition.test(self._env):
+            self.raised_ns = t_ns
+
+    def get_outputs(self) -> dict[str, np.ndarray]:
+        if self.raised_ns is None:
+            return {"raised": np.zeros(1), "at": np.zeros(1)}
+        return {"raised": np.ones(1), "at": np.array([self.raised_ns / 1e9])}

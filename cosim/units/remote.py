@@ -1,0 +1,188 @@
+"""Units that stand for the link in a partition: a proxy for a unit that runs elsewhere, and a
+wrapper that serves a local unit's crossing outputs to the peers.
+
+Both keep the Unit contract (cosim.unit) and the real unit's period and output timing, so the
+master of a partition steps them exactly where it would step the real unit and never knows a
+link exists (libcosim: "a remote unit is just another unit implementation").
+
+ProxyUnit
+    Lifecycle as any unit; owns nothing but a reference to the partition's Exchange. Its m-th
+    `get_outputs()` returns a LazyOutputs for call m: the values are fetched from the owner the
+    first time the master reads one of them, and the master waits there (the same Gauss-Seidel
+    position as in one process, so the numbers are the same bit for bit). Outputs the master
+    never reads never cross. A proxy with no ports (a remote unit nothing here reads) only keeps
+    the instants of the whole system, so that every partition records at the same instants.
+
+ServedUnit
+    Wraps a local unit; forwards every call; after each `get_outputs()` hands the crossing
+    ports to the Exchange (which answers pending and future requests), and fails the step if a
+    peer was lost. Attribute reads fall through to the wrapped unit (fmu_path, raised_ns, ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from cosim.links.exchange import Exchange
+from cosim.unit import Unit, UnitDescription
+
+
+class LazyOutputs(dict):
+    """The outputs of call m of a proxy: a dict filled from the link on first read.
+
+    Every way of reading a dict (item, get, in, iteration, len, copy) fetches first, so a
+    caller can never see it empty."""
+
+    def __init__(self, proxy: ProxyUnit, m: int):
+        super().__init__()
+        self._proxy = proxy
+        self._m = m
+        self._filled = not proxy.ports
+
+    def _fill(self) -> None:
+        if not self._filled:
+            values = self._proxy.exchange.fetch(self._proxy.name, self._m)
+            k = 0
+            for port, size in self._proxy.ports:
+                super().__setitem__(port, values[k : k + size].copy())
+                k += size
+            self._filled = True
+
+    def __missing__(self, port: str) -> np.ndarray:
+        self._fill()
+        if not dict.__contains__(self, port):
+            raise KeyError(port)
+        return dict.__getitem__(self, port)
+
+    def __getitem__(self, port: str) -> np.ndarray:
+        if not self._filled:
+            self._fill()
+        return dict.__getitem__(self, port)
+
+    def get(self, port, default=None):  # type: ignore[override]
+        self._fill()
+        return dict.get(self, port, default)
+
+    def __contains__(self, port: object) -> bool:
+        self._fill()
+        return dict.__contains__(self, port)
+
+    def __iter__(self):
+        self._fill()
+        return dict.__iter__(self)
+
+    def __len__(self) -> int:
+        self._fill()
+        return dict.__len__(self)
+
+    def keys(self):  # type: ignore[override]
+        self._fill()
+        return dict.keys(self)
+
+    def values(self):  # type: ignore[override]
+        self._fill()
+        return dict.values(self)
+
+    def items(self):  # type: ignore[override]
+        self._fill()
+        return dict.items(self)
+
+    def copy(self) -> dict:  # type: ignore[override]
+        self._fill()
+        return dict(dict.items(self))
+
+
+class ProxyUnit(Unit):
+    """Stands for unit `name` of partition `owner`; `ports` [(port, size)] are those read here."""
+
+    def __init__(
+        self,
+        name: str,
+        real: UnitDescription,
+        owner: str,
+        ports: list[tuple[str, int]],
+        exchange: Exchange,
+    ):
+        super().__init__(name)
+        self.owner = owner
+        self.ports = ports
+        self.exchange = exchange
+        wanted = {p for p, _ in ports}
+        self._description = UnitDescription(
+            outputs=tuple(p for p in real.outputs if p.name in wanted),
+            feedthrough=real.feedthrough,
+            kind="remote",
+            info={"partition": owner, "kind": real.kind},
+        )
+        self._calls = 0
+
+    def describe(self) -> UnitDescription:
+        return self._description
+
+    def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
+        self._calls = 0
+
+    def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
+        pass  # the real unit gets its inputs in its own partition
+
+    def do_step(self, t_ns: int, dt_ns: int) -> None:
+        self.exchange.note_time(t_ns)
+
+    def get_outputs(self) -> dict[str, np.ndarray]:
+        out = LazyOutputs(self, self._calls)
+        self._calls += 1
+        return out
+
+
+class ServedUnit(Unit):
+    """A local unit whose outputs `ports` are read by other partitions."""
+
+    def __init__(self, inner: Unit, ports: list[tuple[str, int]], exchange: Exchange):
+        super().__init__(inner.name)
+        self.inner = inner
+        self.ports = ports
+        self.exchange = exchange
+        self.supports_state = inner.supports_state
+        self._calls = 0
+        self._t = 0
+
+    def __getattr__(self, name: str) -> Any:  # fmu_path, raised_ns, ... of the real unit
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def describe(self) -> UnitDescription:
+        return self.inner.describe()
+
+    def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
+        self._calls, self._t = 0, start_ns
+        self.inner.setup(parameters, start_ns)
+
+    def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
+        self.inner.set_inputs(values)
+
+    def start(self) -> None:
+        self.inner.start()
+
+    def do_step(self, t_ns: int, dt_ns: int) -> None:
+        self._t = t_ns
+        self.inner.do_step(t_ns, dt_ns)
+
+    def get_outputs(self) -> dict[str, np.ndarray]:
+        out = self.inner.get_outputs()
+        self.exchange.produced(self.name, self._calls, self._t, out)
+        self._calls += 1
+        return out
+
+    def end(self) -> None:
+        self.inner.end()
+
+    def save_state(self) -> Any:
+        return self.inner.save_state(), self._calls, self._t
+
+    def restore_state(self, state: Any) -> None:
+        inner, self._calls, self._t = state
+        self.inner.restore_state(inner)
