@@ -120,6 +120,7 @@ def merge_results(plan: Plan, lay: Layout, folder: Path, codes: dict | None) -> 
         csv = merge_csv(plan, lay, folder)
         manifest["events"] = events_of(csv, plan)
         manifest["metrics"] = _analyse(plan, csv, folder)
+    folder.mkdir(parents=True, exist_ok=True)
     out = folder / "manifest.json"
     out.write_text(json.dumps(manifest, indent=2, default=str) + "\n")
     return manifest

@@ -104,18 +104,48 @@ class FourierSeries(BuiltinUnit):
 class Table(BuiltinUnit):
     """Piecewise-linear interpolation of a CSV table (first column time in s; held at ends).
 
-    Derivatives are those of the interpolant (y_dot piecewise constant, y_ddot zero)."""
+    Derivatives are those of the interpolant (y_dot piecewise constant, y_ddot zero). With
+    `start_input`, the table holds its first row until its `start` input is raised (an event,
+    cosim.scenario.events), and its time counts from that instant."""
 
-    def __init__(self, name: str, file: str | Path, columns: list[str] | None = None):
+    def __init__(
+        self,
+        name: str,
+        file: str | Path,
+        columns: list[str] | None = None,
+        start_input: bool = False,
+    ):
         super().__init__(name)
         self.file = Path(file)
         self.t, self.data, self.columns = read_table(self.file, columns)
+        self.start_input = bool(start_input)
+        self.started_ns: int | None = None
 
     def describe(self) -> UnitDescription:
         n = self.data.shape[1]
-        return UnitDescription(outputs=_signal_ports(n, ""), feedthrough=True, kind="table")
+        inputs = ()
+        if self.start_input:  # an event's `raised` output: the table's time 0 is that instant
+            inputs = (Port("start", 1, "", "table time starts when this becomes > 0.5"),)
+        return UnitDescription(
+            inputs=inputs, outputs=_signal_ports(n, ""), feedthrough=True, kind="table"
+        )
+
+    def configure(self) -> None:
+        self.started_ns = None
+
+    def do_step(self, t_ns: int, dt_ns: int) -> None:
+        if self.start_input:
+            if self.started_ns is None and self.inputs["start"][0] > 0.5:
+                self.started_ns = t_ns
+            if self.started_ns is None:
+                self._outputs = self.compute(self.t[0])
+                return
+            t_ns -= self.started_ns  # integer: the same instant in every process
+        self._outputs = self.compute(t_ns / 1e9)
 
     def compute(self, t: float) -> dict[str, np.ndarray]:
+        if self.start_input and self.started_ns is None:
+            t = self.t[0]  # waiting for its start: the first row
         k = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2))
         t0, t1 = self.t[k], self.t[k + 1]
         slope = (self.data[k + 1] - self.data[k]) / (t1 - t0)
