@@ -76,7 +76,9 @@ def run_split(scenario: Path, folder: Path, parts: list[str], *args: str, timeou
     procs = []
     try:
         for part in parts:
-            procs.append(cosim("run", str(scenario), "--part", part, "-o", str(folder), "-q", *args))
+            procs.append(
+                cosim("run", str(scenario), "--part", part, "-o", str(folder), "-q", *args)
+            )
         outs = finish(procs, timeout)
     finally:
         for p in procs:

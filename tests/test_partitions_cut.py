@@ -18,7 +18,6 @@ from __future__ import annotations
 import threading
 
 import numpy as np
-import pytest
 from mock_units import MockUnit
 
 from cosim.execution import Execution
@@ -80,8 +79,10 @@ class Capture:
 
 
 def inputs_seen(system: SystemStructure, units) -> dict:
-    return {u: [(t, dt, {k: v.tolist() for k, v in i.items()}) for t, dt, i in
-                system.units[u].unit.log] for u in units}
+    return {
+        u: [(t, dt, {k: v.tolist() for k, v in i.items()}) for t, dt, i in system.units[u].unit.log]
+        for u in units
+    }
 
 
 def test_split_in_threads_gives_the_same_inputs_and_values_as_one_process():
@@ -91,8 +92,9 @@ def test_split_in_threads_gives_the_same_inputs_and_values_as_one_process():
     Execution(ref, 0, stop, [cap]).run()
 
     whole = build()
-    layout = Layout({"a": ["src", "plant", "src2"], "b": ["ctl", "back", "obs"]}, OWNER,
-                    LinkConfig(), base=None)  # type: ignore[arg-type]
+    layout = Layout(
+        {"a": ["src", "plant", "src2"], "b": ["ctl", "back", "obs"]}, OWNER, LinkConfig(), base=None
+    )  # type: ignore[arg-type]
     xs = crossings(whole, OWNER)
     bus = LoopbackBus()
     runs, caps, errors, exchanges = {}, {}, [], {}

@@ -90,8 +90,9 @@ def test_pbvs_split_over_zenoh_is_byte_identical_to_one_process(tmp_path):
     base = ROOT / "scenarios" / "pbvs_split.yaml"
     scenario = on_port(tmp_path, base, free_port())
     ref = one_process(base, tmp_path / "one", "--stop", "0.3 s")
-    codes, outs = run_split(scenario, tmp_path / "split", ["computer1", "computer2"],
-                            "--stop", "0.3 s")
+    codes, outs = run_split(
+        scenario, tmp_path / "split", ["computer1", "computer2"], "--stop", "0.3 s"
+    )
     assert codes == [0, 0], outs
     assert (tmp_path / "split" / "timeseries.csv").read_bytes() == ref.read_bytes()
     m = json.loads((tmp_path / "split" / "manifest.json").read_text())

@@ -48,7 +48,12 @@ def session_config(layout: Layout, part: str, run: str) -> dict[str, Any]:
             "retry": {"period_init_ms": 100, "period_max_ms": 100, "period_increase_factor": 1.0},
         },
         "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-        "transport": {"link": {"tx": {"lease": lease_ms, "keep_alive": 4}}},
+        "transport": {
+            "link": {"tx": {"lease": lease_ms, "keep_alive": 4}},
+            # a connect to a hung peer (its kernel still accepts) must not hold close() for
+            # the default 10 s: give up the handshake after about one lease
+            "unicast": {"open_timeout": max(lease_ms, 500), "accept_timeout": max(lease_ms, 500)},
+        },
     }
     if z.tls is not None:
         from cosim.links.security import tls_config

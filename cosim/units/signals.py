@@ -123,7 +123,7 @@ class Table(BuiltinUnit):
 
     def describe(self) -> UnitDescription:
         n = self.data.shape[1]
-        inputs = ()
+        inputs: tuple[Port, ...] = ()
         if self.start_input:  # an event's `raised` output: the table's time 0 is that instant
             inputs = (Port("start", 1, "", "table time starts when this becomes > 0.5"),)
         return UnitDescription(
