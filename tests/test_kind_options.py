@@ -152,4 +152,5 @@ def test_describe_prints_the_schema_that_validate_checks(capsys):
             assert f"  {option} " in out and f"{text}; default {default}" in flat, option
     rows = {row[0]: row for row in option_rows(KINDS["serial_robot"].options)}
     assert rows["substeps"][1:3] == ("an integer >= 1", "1")
-    assert [row[0] for row in option_rows(KINDS["table"].options)] == ["file", "columns"]
+    table = [row[0] for row in option_rows(KINDS["table"].options)]
+    assert table == ["file", "columns", "start_input"]

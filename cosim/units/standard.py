@@ -59,11 +59,13 @@ class FourierOptions:
 class TableOptions:
     file: str = option(doc="CSV file: time (s) in column 1, one column per component")
     columns: list[str] | None = option(None, "the columns to use, by header name (default all)")
+    start_input: bool = option(False, "a `start` input: time 0 is when it is raised (an event)")
 
 
 def _table(req: UnitRequest) -> Unit:
     try:
-        return Table(req.name, _read_path(req, req.options.file), req.options.columns)
+        path = _read_path(req, req.options.file)
+        return Table(req.name, path, req.options.columns, req.options.start_input)
     except (OSError, ValueError) as e:
         raise KindError("options.file", str(e)) from e
 
