@@ -18,11 +18,11 @@ from cosim.errors import ScenarioError
 from cosim.scenario.events import add_events, event_signals
 from cosim.scenario.loader import load_scenario
 from cosim.scenario.partitions import check_partitions, crossing_loops, owners
+from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
 from cosim.system import Connection, SystemStructure, check_connection
 from cosim.time import to_s
-from cosim.units.kinds import build_unit
 
 
 @dataclass
