@@ -32,6 +32,7 @@ import numpy as np
 from cosim.scenario.schema import Duration, Scenario, Value
 from cosim.scenario.strict import Problems, convert
 from cosim.system import Connection, SystemStructure
+from cosim.units.events import EventUnit, input_name
 
 
 @dataclass
@@ -67,11 +68,6 @@ class Condition:
     text: str
     signals: list[tuple[str, str]]
     test: Callable[[Env], bool]
-
-
-def input_name(unit: str, port: str) -> str:
-    """The event unit's input port that carries `unit.port`."""
-    return f"{unit}_{port}"
 
 
 def compile_condition(text: str, sizes: dict[tuple[str, str], int], consts: Env) -> Condition:
@@ -167,8 +163,6 @@ def _index(node, size: int, text: str) -> int | slice:
 
 def add_events(system: SystemStructure, s: Scenario, problems: Problems) -> None:
     """One EventUnit per event, connected to the signals its condition reads."""
-    from cosim.units.events import EventUnit
-
     sizes = {(u, p.name): p.size for u, e in system.units.items() for p in e.description.outputs}
     for name, raw in (s.events or {}).items():
         where = f"events.{name}"

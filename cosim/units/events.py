@@ -18,6 +18,11 @@ import numpy as np
 from cosim.unit import Port, Unit, UnitDescription
 
 
+def input_name(unit: str, port: str) -> str:
+    """The event unit's input port that carries `unit.port`."""
+    return f"{unit}_{port}"
+
+
 class EventUnit(Unit):
     """Outputs `raised` (0 or 1) and `at` (raising time in s, 0 before)."""
 
@@ -30,8 +35,6 @@ class EventUnit(Unit):
         self._env: dict[str, np.ndarray] = {}
 
     def describe(self) -> UnitDescription:
-        from cosim.scenario.events import input_name
-
         inputs = tuple(
             Port(input_name(u, p), n, "", f"{u}.{p}") for (u, p), n in self.sizes.items()
         )

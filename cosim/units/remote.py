@@ -22,12 +22,21 @@ ServedUnit
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from cosim.links.exchange import Exchange
 from cosim.unit import Unit, UnitDescription
+
+
+class Exchange(Protocol):
+    """What these units need of a partition's exchange (cosim.links.exchange.Exchange)."""
+
+    def fetch(self, unit: str, m: int) -> np.ndarray: ...
+
+    def note_time(self, t_ns: int) -> None: ...
+
+    def produced(self, unit: str, m: int, t_ns: int, outputs: dict[str, np.ndarray]) -> None: ...
 
 
 class LazyOutputs(dict):
