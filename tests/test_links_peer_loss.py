@@ -19,7 +19,8 @@ from cosim.recording import read_csv
 def _wait_running(folder, parts, procs, timeout=60.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if all((folder / p / "timeseries.csv").exists() for p in parts):
+        # a run writes into <folder>.partial/ until it ends (cosim.results_folder)
+        if all((folder / f"{p}.partial" / "timeseries.csv").exists() for p in parts):
             time.sleep(1.0)  # well into the run
             return
         assert all(p.poll() is None for p in procs), [p.communicate()[0] for p in procs]
@@ -61,7 +62,8 @@ def test_killed_peer_stops_the_other_side(tmp_path):
     m = _lost(folder, "left", "right")
     assert "liveliness" in m["peer_lost"]["how"]
     print(f"kill -9: left stopped {detected:.2f} s after the kill")
-    read_csv(folder / "right" / "timeseries.csv")  # the killed side's rows stay readable
+    # the killed side could not swap its folder in: its rows stay readable in right.partial/
+    read_csv(folder / "right.partial" / "timeseries.csv")
 
 
 def test_hung_peer_is_lost_after_its_lease_and_both_sides_stop(tmp_path):

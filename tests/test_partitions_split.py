@@ -97,6 +97,7 @@ def test_pbvs_split_over_zenoh_is_byte_identical_to_one_process(tmp_path):
     assert (tmp_path / "split" / "timeseries.csv").read_bytes() == ref.read_bytes()
     m = json.loads((tmp_path / "split" / "manifest.json").read_text())
     c1 = m["partitions_run"]["computer1"]
-    # 9 camera instants in 0.3 s and the initial values the camera starts with (propagated
-    # before the first step): one request + one sample per crossing unit per read
+    # 9 camera instants in 0.3 s and the initial values propagated before the first step (the
+    # camera starts with the robot's pose, the controller with the AKF's estimate): one request
+    # + one sample per crossing unit per read
     assert m["status"] == "completed" and c1["messages_sent"] == 2 * 10
