@@ -19,7 +19,7 @@ demo: setup
 	$(BIN)/cosim run scenarios/serial_smc.yaml
 
 test: setup
-	$(BIN)/ruff check cosim controllers plant_exudyn fmus tests bench
+	$(BIN)/ruff check cosim controllers plant_exudyn fmus planning tests bench
 	$(BIN)/mypy
 	$(BIN)/python -m pytest; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from cosim.errors import CosimError, ScenarioError
+from planning import cli as plan_cli
 
 EXAMPLES = """examples:
   cosim run scenarios/serial_smc.yaml             run a scenario, results in results/serial_smc/
@@ -81,6 +82,7 @@ def _parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     d.add_argument("name", help="unit kind or controller name (see cosim list)")
+    plan_cli.add_parser(sub)
     d.add_argument(
         "--option",
         action="append",
@@ -204,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         "export": _export,
         "list": _list,
         "describe": _describe,
+        "plan": plan_cli.run,
     }
     try:
         return verbs[args.verb](args)
