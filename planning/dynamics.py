@@ -16,8 +16,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from afp_cell.m20ia import M20iAParameters
 from controllers.serial_dynamics import SerialDynamics
-from plant_exudyn.m20ia import M20iAParameters
 
 
 class RobotModel:

@@ -16,8 +16,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from afp_cell.m20ia import M20iAParameters
 from planning.errors import PlanningError
-from plant_exudyn.m20ia import M20iAParameters
 
 Vec6 = tuple[float, float, float, float, float, float]
 
