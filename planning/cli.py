@@ -21,6 +21,7 @@ EXAMPLES = """examples:
   cosim plan joint --q0 0 0 0 0 0 0 --qf=pi/6,pi/6,-pi/3,-pi/6,pi/4,pi/6 --lambda 0.3
   cosim plan joint --deg --q0 -55 55 -40 -0.7 95 -13 --qf -45 35 -50 -0.7 95 -13 --lambda 0.08
   cosim plan joint --q0 0 0 0 0 0 0 --qf=pi/6,pi/6,-pi/3,-pi/6,pi/4,pi/6 --min-time
+  cosim plan paths --branches 1 2 --curves 3 --delta 0.005 -o results/paths
 """
 
 _OPS = {
@@ -108,6 +109,9 @@ def add_parser(subparsers) -> None:
     j.add_argument("--dt", type=float, default=1e-3, help="CSV sample period, s (0.001)")
     j.add_argument("-o", "--output", type=Path, default=Path("results/plan"), help="folder")
     j.set_defaults(plan_handler=run_joint)
+    from planning.paths_cli import add_paths_parser
+
+    add_paths_parser(what)
 
 
 def run(args: argparse.Namespace) -> int:
