@@ -298,6 +298,11 @@ VERBS: list[Verb] = [
 ]
 
 
+# Modules of other packages with `add_parser(subparsers)` and `run(args) -> int` (a verb of
+# their own, e.g. `cosim plan`); they raise CosimError subclasses for user mistakes.
+PACKAGE_VERBS: list[str] = ["planning.cli"]
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="cosim",
@@ -325,7 +330,21 @@ def _parser() -> argparse.ArgumentParser:
             help="show tracebacks of errors",
         )
         v.set_defaults(handler=verb.handler)
+    for module in PACKAGE_VERBS:  # verbs another package declares itself
+        add_parser, run = _package_verb(module)
+        add_parser(sub)
+        for name, v in sub.choices.items():
+            if v.get_default("handler") is None:
+                v.set_defaults(handler=run)
+                v.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     return p
+
+
+def _package_verb(module: str) -> tuple[Callable, Callable[[argparse.Namespace], int]]:
+    import importlib
+
+    mod = importlib.import_module(module)
+    return mod.add_parser, mod.run
 
 
 def main(argv: list[str] | None = None) -> int:
