@@ -333,7 +333,7 @@ def _parser() -> argparse.ArgumentParser:
     for module in PACKAGE_VERBS:  # verbs another package declares itself
         add_parser, run = _package_verb(module)
         add_parser(sub)
-        for name, v in sub.choices.items():
+        for v in sub.choices.values():
             if v.get_default("handler") is None:
                 v.set_defaults(handler=run)
                 v.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
