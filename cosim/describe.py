@@ -71,17 +71,14 @@ def _option_lines(rows: OptionRows) -> list[str]:
     indent = " " * 21
     for name, text, default, doc in rows:
         lines.append(f"  {name:18s} {doc}")
-        lines += textwrap.wrap(
-            f"{text}; default {default}",
-            100,
-            initial_indent=indent,
-            subsequent_indent=indent + "  ",
-            break_on_hyphens=False,
-        )
+        lines += textwrap.wrap(f"{text}; default {default}", 100, initial_indent=indent,
+                               subsequent_indent=indent + "  ", break_on_hyphens=False)
     return lines
 
 
-def format_description(title: str, desc: UnitDescription, options: OptionRows | None = None) -> str:
+def format_description(
+    title: str, desc: UnitDescription, options: OptionRows | None = None
+) -> str:
     timing = (
         "outputs at t from inputs at t (feedthrough)"
         if desc.feedthrough

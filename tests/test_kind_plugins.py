@@ -11,7 +11,7 @@ import pytest
 from cosim.cli import main
 from cosim.units.kinds import kind_names
 
-MODULE = """
+MODULE = '''
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -44,7 +44,7 @@ class RampOptions:
 
 KIND = UnitKind("a ramp from a third-party package", RampOptions,
                 lambda req: Ramp(req.name, req.options.size, req.options.slope))
-"""
+'''
 
 
 @pytest.fixture
