@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from cosim.errors import CosimError, ScenarioError
+from cosim.hil import cli as hil_cli
 
 EXAMPLES = """examples:
   cosim run scenarios/serial_smc.yaml             run a scenario, results in results/serial_smc/
@@ -88,6 +89,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="constructor option of a kind (or build option of a controller); YAML value",
     )
+    hil_cli.add_parsers(sub)  # bridge, ecu-sim: hardware in the loop
     return p
 
 
@@ -204,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         "export": _export,
         "list": _list,
         "describe": _describe,
+        **hil_cli.HANDLERS,
     }
     try:
         return verbs[args.verb](args)

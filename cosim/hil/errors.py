@@ -12,7 +12,7 @@ and goes on. Any other exception out of a decoder is a bug (the fuzz tests look 
 
 from __future__ import annotations
 
-from cosim.errors import LinkError, ScenarioError
+from cosim.errors import LinkError, Problem, ScenarioError
 
 #: Every reason a frame can be rejected for; the bridge keeps one counter per reason.
 FRAME_REASONS = ("dlc", "crc", "counter", "incomplete", "format", "value", "range", "unknown_id")
@@ -38,4 +38,14 @@ class FrameError(HilError):
 
 
 class BridgeFileError(ScenarioError):
-    """A bridge or ECU file is invalid; raised before anything starts, with all problems."""
+    """A bridge or ECU file is invalid; raised before anything starts, with all problems.
+
+    Examples: an interface python-can does not know, a CAN id outside its 11/29-bit range, a
+    64-byte codec on a classical bus, a DBC file that does not parse, an unknown key.
+    """
+
+    def __init__(self, problems: list[Problem]):
+        super().__init__(problems)
+        lines = [f"{len(self.problems)} problem(s) in bridge file:"]
+        lines += [f"  - {p}" for p in self.problems]
+        self.args = ("\n".join(lines),)
