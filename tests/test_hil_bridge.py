@@ -218,8 +218,9 @@ def test_stale_command_and_lost_heartbeat_send_the_safe_value(tmp_path):
         wait_until(lambda: any(m.mode == c.MODE_HOLD for m in ecu.commands[n:]), 5, "hold")
         with pytest.raises(Exception, match="stale command"):
             client.check()
-        # 2. commands again: forwarded, status ok
-        client.statuses.clear()
+        # 2. a new simulation (its seq starts at 1 again): forwarded, status ok
+        client.close()
+        client = DriveClient(session, COMMAND, POSITION, STATUS)
         commands_until(lambda: client.statuses and client.statuses[-1]["state"] == "ok", "ok")
         # 3. the far node dies: lost within 3 periods of its last heartbeat, hold sent,
         #    commands withheld

@@ -120,7 +120,7 @@ class Bridge:
         self._status_pub = self._session.declare_publisher(self.cfg.status_key)
         for r in self.routes:
             if r.cfg.direction == "from_can":
-                r.publisher = self._session.declare_publisher(r.cfg.key)
+                r.publisher = self._session.declare_publisher(r.cfg.key, express=True)  # unbatched
             else:
                 handler = self._subscriber(r)
                 self._subs.append(self._session.declare_subscriber(r.cfg.key, handler))
@@ -250,12 +250,16 @@ class Bridge:
         return handler
 
     def _on_zenoh(self, route: _Route, data: bytes, now: int) -> None:
-        sample = from_wire(route.wire_decoder, data, route.cfg.key, route.codec.n_values)
-        route.stats.wire_rejected = route.wire_decoder.rejected
+        sample = from_wire(route.wire_decoder, data, None, route.codec.n_values)
         if sample is None:
+            route.stats.wire_rejected += 1
             return
-        if route.last is not None and sample.seq > route.last.seq + 1:
-            route.stats.gaps += sample.seq - route.last.seq - 1
+        last = route.last
+        if last is not None and not route.stats.stale and sample.seq <= last.seq:
+            route.stats.wire_rejected += 1  # old or repeated; a publisher that restarts
+            return  # after the stream went stale starts anew
+        if last is not None and not route.stats.stale and sample.seq > last.seq + 1:
+            route.stats.gaps += sample.seq - last.seq - 1
         route.last, route.stats.last_ns = sample, now
         self._last_t_ns = sample.t_ns
         route.stats.stale = False
@@ -359,11 +363,20 @@ class Bridge:
             self._publish_status(state, cause)
 
     def _publish_status(self, state: str, cause: str) -> None:
+        """JSON on status_key: state, the cause text, and `causes` by what is wrong
+        ('heartbeat' or a route name), so a simulation can tell a lost node from a stream
+        that only waits for its first command."""
         self.state, self.cause = state, cause
         if self._status_pub is None:
             return
         self._status_seq += 1
-        msg = {"bridge": self.cfg.name, "seq": self._status_seq, "state": state, "cause": cause}
+        msg = {
+            "bridge": self.cfg.name,
+            "seq": self._status_seq,
+            "state": state,
+            "cause": cause,
+            "causes": list(self._cause_kinds) if state == "safe" else [],
+        }
         self._status_pub.put(json.dumps(msg))
 
     # -- statistics -----------------------------------------------------------------------------

@@ -26,7 +26,7 @@ class DriveClient:
     """Commands out, feedback and status in (see the module docstring)."""
 
     def __init__(self, session: Any, command_key: str, feedback_key: str, status_key: str):
-        self._pub = session.declare_publisher(command_key)
+        self._pub = session.declare_publisher(command_key, express=True)  # no batching delay
         self._cond = threading.Condition()
         self._decoder = wire.Decoder("drive-client")
         self._feedback_key = feedback_key
@@ -74,6 +74,25 @@ class DriveClient:
                         f"bridge did not report {state!r} within {timeout:g} s "
                         f"(last: {self.last_status()})"
                     )
+                self._cond.wait(left)
+
+    def wait_ready(self, timeout: float) -> dict[str, Any]:
+        """Block until the bridge can take commands: 'ok', or 'safe' only because command
+        streams are stale (they wait for this simulation's first command). HilError at once
+        when the far node's heartbeat is lost (with the bridge's cause), or on timeout."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while True:
+                s = self.last_status()
+                if s is not None and s.get("state") == "ok":
+                    return s
+                if s is not None and s.get("state") == "safe":
+                    if "heartbeat" in s.get("causes", ["heartbeat"]):
+                        raise HilError(f"bridge {s.get('bridge')}: {s.get('cause')}")
+                    return s
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise HilError(f"bridge not ready within {timeout:g} s (last: {s})")
                 self._cond.wait(left)
 
     def last_status(self) -> dict[str, Any] | None:

@@ -20,9 +20,9 @@ def to_wire(sample: Sample) -> bytes:
     return wire.encode(wire.Kind.SAMPLE, sample.seq, sample.t_ns, sample.values)
 
 
-def from_wire(decoder: wire.Decoder, data: bytes, key: str, n_values: int) -> Sample | None:
+def from_wire(decoder: wire.Decoder, data: bytes, key: str | None, n_values: int) -> Sample | None:
     """The sample in a wire message, or None (counted by `decoder`) when it is malformed,
-    has the wrong number of values, or repeats an old sequence number on `key`."""
+    has the wrong number of values, or (with `key`) repeats an old sequence number."""
     msg = decoder.decode(data, expect_count=n_values, key=key)
     if msg is None or msg.kind != wire.Kind.SAMPLE:
         return None
