@@ -234,8 +234,11 @@ def test_stage_behind_the_bus_tracks_and_survives_faults(cell):
         client.wait_status("ok", 30)
         n1 = len(client.feedback)
         wait_until(lambda: len(client.feedback) > n1 + 50, 10, "feedback of the new ECU")
-        wait_until(lambda: stats(paths)["heartbeat"]["recovered_events"] >= 1, 10,
-                   "the recovery in the statistics (written every 100 ms)")
+        wait_until(
+            lambda: stats(paths)["heartbeat"]["recovered_events"] >= 1,
+            10,
+            "the recovery in the statistics (written every 100 ms)",
+        )
     finally:
         if simulation is not None:
             simulation.close()
