@@ -14,11 +14,12 @@ from typing import Any
 from controllers import registry
 from cosim.errors import ScenarioError
 from cosim.scenario.options import option_rows
+from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import UnitConfig
 from cosim.scenario.strict import Problems
 from cosim.unit import Port, UnitDescription
 from cosim.units.controller import ControllerUnit
-from cosim.units.kinds import KINDS, build_unit
+from cosim.units.kinds import KINDS
 
 OptionRows = list[tuple[str, str, str, str]]
 
@@ -30,9 +31,11 @@ def describe_name(
     options) or of a unit kind (built with `options` as its options)."""
     if name in registry.names():
         step = registry.factory(name)(**(options or {}))
+        state = ", ".join(f"{p.name}[{p.size}]" if p.size > 1 else p.name for p in step.state)
         title = (
             f"controller {name}: {step.description}\n"
-            f"scenario: kind: controller, controller: {name}; the unit's period sets dt"
+            f"scenario: kind: controller, controller: {name}; the unit's period sets dt\n"
+            f"internal state ({step.n_x}): {state or 'unnamed'}"
         )
         return title, ControllerUnit(name, step).describe(), None
     if name in KINDS:
