@@ -57,7 +57,12 @@ def test_lockstep_through_the_bus_equals_the_all_simulated_drive(tmp_path):
     port, channel = free_port(), f"lockstep-{free_port()}"
     bus_cfg = {"interface": "virtual", "channel": channel, "fd": True}
     b = example("bridge_remote.yaml", can=bus_cfg, zenoh={"listen": [f"tcp/127.0.0.1:{port}"]})
-    e = example("ecu_stage.yaml", can=bus_cfg, mode="lockstep")
+    # lockstep is not real time: the timeouts only have to cover the slowest step of a loaded
+    # machine (a safe value in between would be a command the all-simulated run never saw)
+    b["heartbeat"]["period"] = "200 ms"
+    for route in b["routes"].values():
+        route["timeout"] = "10 s"
+    e = example("ecu_stage.yaml", can=bus_cfg, mode="lockstep", heartbeat_period="200 ms")
     bridge = Bridge(load_bridge(write_yaml(tmp_path / "bridge.yaml", b)))
     ecu_cfg = load_ecu(write_yaml(tmp_path / "ecu.yaml", e))
     stop = threading.Event()
@@ -79,7 +84,9 @@ def test_lockstep_through_the_bus_equals_the_all_simulated_drive(tmp_path):
         worst = max(abs(a - b) for a, b in zip(measured, expected, strict=True))
         assert worst <= 2e-7, worst
         assert max(map(abs, expected)) > 0.3  # the stage did move: this is tracking
-        assert bridge.stats()["routes"]["stage_position"]["gaps"] == 0
+        st = bridge.stats()
+        assert st["routes"]["stage_position"]["gaps"] == 0
+        assert st["routes"]["stage_command"]["safe_sent"] == 0
     finally:
         if client is not None:
             client.close()

@@ -17,8 +17,11 @@ from hypothesis import strategies as st
 from cosim.hil import codecs as fast
 from cosim.hil.dbc import DbcCodec
 from cosim.hil.errors import FrameError
+from cosim.hil.zenoh_io import from_wire
+from cosim.links import wire
 
 DBC = DbcCodec()
+WIRE = wire.Decoder("fuzz")
 TOTAL = int(os.environ.get("AFP_HIL_FUZZ_EXAMPLES", "4000"))
 
 
@@ -41,6 +44,8 @@ DECODERS = {
     "struct heartbeat": fast.unpack_heartbeat,
     "dbc heartbeat": DBC.unpack_heartbeat,
     "dbc pose part": lambda data: DBC.unpack_pose_part(data[0] % 3 if data else 0, data),
+    # the bridge's Zenoh input (link wire format): never raises, a bad message is None
+    "zenoh wire": lambda data: from_wire(WIRE, data, "fuzz/key", 1),
 }
 VALID = {
     "pose_fd": fast.pack_pose_fd(7, 123, (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)),
@@ -48,6 +53,7 @@ VALID = {
     "feedback": fast.pack_feedback(1, 0, 0.25),
     "heartbeat": fast.pack_heartbeat(2, 1, 9),
     "part": fast.pack_pose_classic(3, (0.1, 0.2, 0.3, 0.01, 0.02, 0.03))[0],
+    "wire": wire.encode(wire.Kind.SAMPLE, 7, 123, (0.5,)),
 }
 # all decoders share TOTAL; the assembler test takes a double share (sequences of frames)
 PER = max(50, -(-TOTAL // (len(DECODERS) + 2)))  # ceil: the shares add up to TOTAL

@@ -5,8 +5,9 @@ The stand-in for real hardware on the far side of the bridge: it reads COMMAND f
 
 - `mode: realtime`: a step every `period` of wall-clock time (1 ms), feedback every step; late
   steps are counted as overruns. Commands are applied when they arrive.
-- `mode: lockstep`: one step per command received, its feedback carries the command's counter,
-  so a simulation that waits for the answer gets a result independent of the wall clock.
+- `mode: lockstep`: one step per position or torque command received, its feedback carries the
+  command's counter, so a simulation that waits for the answer gets a result independent of the
+  wall clock. A hold (the bridge's safe value) changes the mode but is not a time step.
 
 Its own watchdog: no valid command for `watchdog` (realtime mode) makes it hold position, as a
 drive does when its master goes quiet. Lifecycle: `Ecu(cfg)` -> `run(stop_event)` (blocks,
@@ -160,7 +161,7 @@ class Ecu:
                 self._heartbeat()
                 next_hb = now + int(self.cfg.heartbeat_period)
             cmd = self._receive(min(next_hb - now, 5_000_000) / 1e9, now)
-            if cmd is not None:
+            if cmd is not None and cmd.mode != c.MODE_HOLD:  # a safe hold is no time step
                 self.drive.step(dt, cmd.mode, cmd.value)
                 self.counters["steps"] += 1
                 self._fb_counter = cmd.counter - 1  # the answer carries the command's counter
