@@ -17,7 +17,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from cosim.errors import CosimError, RunStopped, ScenarioError, UsageError
 
@@ -298,9 +298,10 @@ VERBS: list[Verb] = [
 ]
 
 
-# Modules of other packages with `add_parser(subparsers)` and `run(args) -> int` (a verb of
-# their own, e.g. `cosim plan`); they raise CosimError subclasses for user mistakes.
-PACKAGE_VERBS: list[str] = ["planning.cli"]
+# Modules declaring verbs of their own: `add_parser(subparsers)` (or `add_parsers`) adds them,
+# `HANDLERS` {verb: handler} (or `run` for a single verb) runs them; handlers return the exit
+# code and raise CosimError subclasses for user mistakes.
+PACKAGE_VERBS: list[str] = ["planning.cli", "cosim.hil.cli"]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -331,20 +332,25 @@ def _parser() -> argparse.ArgumentParser:
         )
         v.set_defaults(handler=verb.handler)
     for module in PACKAGE_VERBS:  # verbs another package declares itself
-        add_parser, run = _package_verb(module)
-        add_parser(sub)
-        for v in sub.choices.values():
-            if v.get_default("handler") is None:
-                v.set_defaults(handler=run)
+        known = set(sub.choices)
+        handlers = _package_verbs(module, sub)
+        for name, v in sub.choices.items():
+            if name not in known:
+                v.set_defaults(handler=handlers[name])
                 v.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     return p
 
 
-def _package_verb(module: str) -> tuple[Callable, Callable[[argparse.Namespace], int]]:
+def _package_verbs(module: str, sub: Any) -> dict[str, Callable[[argparse.Namespace], int]]:
+    """Let `module` add its verbs to `sub`; its handlers by verb name."""
     import importlib
 
     mod = importlib.import_module(module)
-    return mod.add_parser, mod.run
+    before = set(sub.choices)
+    (getattr(mod, "add_parsers", None) or mod.add_parser)(sub)
+    added = set(sub.choices) - before
+    handlers = getattr(mod, "HANDLERS", None)
+    return dict(handlers) if handlers is not None else dict.fromkeys(added, mod.run)
 
 
 def main(argv: list[str] | None = None) -> int:
