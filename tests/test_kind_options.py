@@ -34,30 +34,60 @@ CORPUS = [
     ("{kind: parallel_robot, options: {substeps: -1}}", "options.substeps", ">= 1"),
     ("{kind: parallel_robot, options: {layout: cubic}}", "options.layout", "'rigid'"),
     ("{kind: parallel_robot, options: {newton_tolerance: 0}}", "options.newton_tolerance", "> 0"),
-    ("{kind: parallel_robot, options: {newton_tolerance: '1e-8'}}", "options.newton_tolerance",
-     "a number"),
-    ("{kind: parallel_robot, options: {reuse_jacobian: 'yes'}}", "options.reuse_jacobian",
-     "true or false"),
-    ("{kind: parallel_robot, options: {geometry: {base_radius: big}}}",
-     "options.geometry.base_radius", "a number"),
-    ("{kind: parallel_robot, options: {geometry: {crank_lenght: 0.1}}}",
-     "options.geometry.crank_lenght", "unknown option"),
-    ("{kind: parallel_robot, options: {geometry: {platform: {mass: 9, com: [0, 0]}}}}",
-     "options.geometry.platform.com", "a list of 3 items"),
-    ("{kind: parallel_robot, options: {mandrel: {raduis: 0.03}}}", "options.mandrel.raduis",
-     "unknown option"),
+    (
+        "{kind: parallel_robot, options: {newton_tolerance: '1e-8'}}",
+        "options.newton_tolerance",
+        "a number",
+    ),
+    (
+        "{kind: parallel_robot, options: {reuse_jacobian: 'yes'}}",
+        "options.reuse_jacobian",
+        "true or false",
+    ),
+    (
+        "{kind: parallel_robot, options: {geometry: {base_radius: big}}}",
+        "options.geometry.base_radius",
+        "a number",
+    ),
+    (
+        "{kind: parallel_robot, options: {geometry: {crank_lenght: 0.1}}}",
+        "options.geometry.crank_lenght",
+        "unknown option",
+    ),
+    (
+        "{kind: parallel_robot, options: {geometry: {platform: {mass: 9, com: [0, 0]}}}}",
+        "options.geometry.platform.com",
+        "a list of 3 items",
+    ),
+    (
+        "{kind: parallel_robot, options: {mandrel: {raduis: 0.03}}}",
+        "options.mandrel.raduis",
+        "unknown option",
+    ),
     # photogrammetry
     ("{kind: photogrammetry, options: {targets: platform}}", "options.targets", "a list"),
     ("{kind: photogrammetry, options: {targets: [1]}}", "options.targets[0]", "a string"),
-    ("{kind: photogrammetry, options: {report_frame: camera}}", "options.report_frame",
-     "one of 'sensor', 'world'"),
+    (
+        "{kind: photogrammetry, options: {report_frame: camera}}",
+        "options.report_frame",
+        "one of 'sensor', 'world'",
+    ),
     ("{kind: photogrammetry, options: {camera: {baseline: -1}}}", "options.camera", "baseline"),
-    ("{kind: photogrammetry, options: {camera: {image_size: [2048]}}}",
-     "options.camera.image_size", "a list of 2 items"),
-    ("{kind: photogrammetry, options: {placement: {position: [0, 0]}}}",
-     "options.placement.position", "a list of 3 items"),
-    ("{kind: photogrammetry, options: {working_volume: {lowr: [0, 0, 0]}}}",
-     "options.working_volume.lowr", "unknown option"),
+    (
+        "{kind: photogrammetry, options: {camera: {image_size: [2048]}}}",
+        "options.camera.image_size",
+        "a list of 2 items",
+    ),
+    (
+        "{kind: photogrammetry, options: {placement: {position: [0, 0]}}}",
+        "options.placement.position",
+        "a list of 3 items",
+    ),
+    (
+        "{kind: photogrammetry, options: {working_volume: {lowr: [0, 0, 0]}}}",
+        "options.working_volume.lowr",
+        "unknown option",
+    ),
     ("{kind: photogrammetry, options: {seed: 1.5}}", "options.seed", "an integer"),
     # signal sources
     ("{kind: sinusoid, options: {size: 0}}", "options.size", "an integer >= 1"),
@@ -79,8 +109,11 @@ CORPUS = [
     ("{kind: controller, controller: smc, build: {Kz: 1}}", "build", "unknown smc parameter"),
     ("{kind: controller, controller: smc, build: {Ks: [1, 2]}}", "build", "needs 1 or 6"),
     ("{kind: controller, controller: smc, path: x.fmu}", "path", "has no key 'path'"),
-    ("{kind: controller, controller: smc, period: 5 ms, parameters: {dt: 0.001}}",
-     "parameters.dt", "contradicts the unit's period"),
+    (
+        "{kind: controller, controller: smc, period: 5 ms, parameters: {dt: 0.001}}",
+        "parameters.dt",
+        "contradicts the unit's period",
+    ),
     ("{kind: controller, controller: smc, build: {dt: 0.002}}", "build.dt", "contradicts"),
     # fmu
     ("{kind: fmu, path: x.fmu, options: {logging: true}}", "options.logging", "unknown option"),
@@ -152,7 +185,8 @@ def test_describe_prints_the_schema_that_validate_checks(capsys):
             assert f"  {option} " in out and f"{text}; default {default}" in flat, option
     rows = {row[0]: row for row in option_rows(KINDS["serial_robot"].options)}
     assert rows["substeps"][1:3] == ("an integer >= 1", "1")
-    assert [row[0] for row in option_rows(KINDS["table"].options)] == ["file", "columns"]
+    table = [row[0] for row in option_rows(KINDS["table"].options)]
+    assert table == ["file", "columns", "start_input"]
 
 
 def test_describe_of_a_controller_names_its_state_and_the_period_rule(capsys):
