@@ -72,15 +72,6 @@ def main() -> None:
     results = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
     torques(results)
     errors(results, "drnn_serial", "reference.y", "robot.q", [1e3] * 6, ["1e-3 rad"] * 6, 1.0)
-    units = [
-        "x (mm)",
-        "y (mm)",
-        "z (mm)",
-        "alpha (1e-3 rad)",
-        "beta (1e-3 rad)",
-        "gamma (1e-3 rad)",
-    ]
-    errors(results, "drnn_parallel", "reference.y", "robot.pose", [1e3] * 6, units, 10.0)
 
 
 if __name__ == "__main__":
