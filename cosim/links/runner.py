@@ -95,7 +95,7 @@ def run_partition(
         "partition": part,
         "partitions": lay.partitions,
         "peers": [p for p in lay.partitions if p != part],
-        "link": {"zenoh": plain(z), **stats},
+        "link": {"zenoh": _settings(z), **stats},
         "partition_wall_time_s": wall,
         "status": status,
     }
@@ -110,6 +110,13 @@ def run_partition(
     if error is not None:
         raise error
     return result
+
+
+def _settings(z) -> dict:
+    """The link settings for the manifest, durations in seconds."""
+    out = plain(z)
+    out["lease_s"], out["wait_s"] = to_s(out.pop("lease")), to_s(out.pop("wait"))
+    return out
 
 
 def _unset(key: str, data: bytes) -> None:
@@ -193,9 +200,25 @@ def run_cli(plan: Plan, folder: Path, args) -> int:
     first = next(iter(lay.partitions))
     if r.part == first and not os.environ.get(CHILD_ENV):
         if all((folder / p / "timeseries.csv").exists() for p in lay.partitions):
+            _wait_final(folder, lay, timeout_s=10.0)
             return _report(folder, merge_results(plan, lay, folder, None))
         print(f"[{r.part}] copy the other partitions' folders into {folder}/ and run --merge")
     return 0
+
+
+def _wait_final(folder: Path, lay: Layout, timeout_s: float) -> None:
+    """The peers on this machine write their final manifest right after the link closes."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        states = []
+        for part in lay.partitions:
+            try:
+                states.append(json.loads((folder / part / "manifest.json").read_text())["status"])
+            except (OSError, ValueError, KeyError):
+                states.append("running")
+        if "running" not in states:
+            return
+        time.sleep(0.05)
 
 
 def _report(folder: Path, manifest: dict) -> int:
