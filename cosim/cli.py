@@ -59,6 +59,15 @@ def _parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     v.add_argument("scenarios", type=Path, nargs="+", help="scenario YAML file(s)")
+    for verb in (r, v):  # files a scenario reads stay in its folder unless allowed (SECURITY.md)
+        verb.add_argument(
+            "--allow-path",
+            action="append",
+            default=[],
+            type=Path,
+            metavar="DIR",
+            help="also let the scenario read files (extends, FMUs, tables) in DIR",
+        )
     e = sub.add_parser(
         "export",
         help="export a controller as a standalone co-simulation FMU",
@@ -96,7 +105,7 @@ def _run(args: argparse.Namespace) -> int:
     from cosim.scenario.apply import plan_scenario
     from cosim.time import parse_duration
 
-    plan = plan_scenario(args.scenario)
+    plan = plan_scenario(args.scenario, args.allow_path)
     stop = parse_duration(args.stop) if args.stop else None
     folder = args.output or Path("results") / plan.scenario.name
     if plan.variants and args.variant is None:
@@ -144,7 +153,7 @@ def _validate(args: argparse.Namespace) -> int:
     failed = 0
     for path in args.scenarios:
         try:
-            plan = plan_scenario(path)
+            plan = plan_scenario(path, args.allow_path)
         except ScenarioError as e:
             failed += 1
             print(f"{path}: INVALID\n{e}", file=sys.stderr)

@@ -19,12 +19,29 @@ _UNIT_NS = {
     "min": 60 * NS_PER_S,
     "h": 3600 * NS_PER_S,
 }
-_DURATION = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([a-zµ]*)\s*$")
+# ASCII digits only (`\d` would take '１' for 1), at most 30 of them, a short exponent
+_DURATION = re.compile(
+    r"^[ ]*([+-]?(?:[0-9]{1,30}\.?[0-9]{0,30}|\.[0-9]{1,30})(?:[eE][+-]?[0-9]{1,4})?)"
+    r"[ ]*([a-zµ]{0,3})[ ]*$"
+)
+MAX_NS = 2**63 - 1  # int64 nanoseconds: about 292 years
+
+
+class DurationRangeError(ValueError):
+    """A well-formed duration that is not finite or does not fit int64 nanoseconds."""
 
 
 def to_ns(seconds: float) -> int:
-    """Seconds (float) -> nanoseconds (int), rounded to the nearest nanosecond."""
-    return int(round(seconds * NS_PER_S))
+    """Seconds (float) -> nanoseconds (int), rounded to the nearest nanosecond.
+
+    ValueError if not finite or outside int64 nanoseconds (never OverflowError)."""
+    try:
+        ns = float(seconds) * NS_PER_S
+    except OverflowError:  # an int beyond float range
+        ns = float("inf")
+    if not abs(ns) <= MAX_NS:  # also catches NaN
+        raise DurationRangeError(f"duration {seconds!r} s is not finite or beyond int64 ns")
+    return int(round(ns))
 
 
 def to_s(ns: int) -> float:
@@ -35,7 +52,8 @@ def to_s(ns: int) -> float:
 def parse_duration(value: object) -> int:
     """Parse a duration: a number (seconds) or a string with a unit ('1 ms', '34.483 ms').
 
-    Returns nanoseconds. Raises ValueError naming what was expected.
+    Returns nanoseconds. Raises ValueError naming what was expected (also for inf, NaN and
+    values beyond int64 nanoseconds, so callers need catch nothing else).
     """
     if isinstance(value, bool):
         raise ValueError(f"expected a duration such as '1 ms' or 0.5 (seconds), got {value!r}")
@@ -58,7 +76,10 @@ def parse_duration(value: object) -> int:
 def _exact_ns(number: str, scale: int) -> int:
     from decimal import Decimal
 
-    return int((Decimal(number) * scale).to_integral_value())
+    ns = (Decimal(number) * scale).to_integral_value()
+    if abs(ns) > MAX_NS:
+        raise DurationRangeError(f"duration {number} x {scale} ns is beyond int64 nanoseconds")
+    return int(ns)
 
 
 def format_ns(ns: int) -> str:

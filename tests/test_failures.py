@@ -44,7 +44,7 @@ def nan_table(tmp_path, t_nan: float):
     rows = ["time,a,b,c,d,e,f"]
     for k in range(11):
         t = 0.01 * k
-        value = "nan" if t >= t_nan - 1e-12 else "0.1"
+        value = "1e308" if t >= t_nan - 1e-12 else "0.1"  # a table may not hold NaN itself
         rows.append(",".join([f"{t:.2f}"] + [value] * 6))
     (tmp_path / "signal.csv").write_text("\n".join(rows) + "\n")
 
@@ -78,7 +78,8 @@ def test_unit_failing_mid_run_names_unit_time_cause_and_keeps_csv(tmp_path, wire
     with pytest.raises(UnitError) as err:
         run_plan(plan, tmp_path / "out", progress=False)
     assert err.value.unit == unit
-    # the table interpolates linearly: NaN from the first instant after 0.04 s on
+    # the table interpolates linearly: the slope to 1e308 overflows, so the value is infinite
+    # from the first instant after 0.04 s on
     assert err.value.time_s == pytest.approx(0.041, abs=1e-12)
     assert cause in str(err.value)
     rec = read_csv(tmp_path / "out" / "timeseries.csv")

@@ -30,7 +30,7 @@ def test_unreachable_desired_pose_stops_the_run_naming_the_leg(tmp_path):
         "      x0: [0, 0, 0.30, 0, 0, 0]\n",  # 0.3 m: far above the workspace (z <= ~0.24 m)
     )
     with pytest.raises(UnitError) as err:
-        run_plan(plan_scenario(path), tmp_path / "out", progress=False)
+        run_plan(plan_scenario(path, [BASE.parent]), tmp_path / "out", progress=False)
     assert err.value.unit == "robot"
     assert "leg" in str(err.value) and "outside (-0.9948, 0.9948) rad" in str(err.value)
     assert 0.0 < err.value.time_s < 3.0
@@ -43,7 +43,7 @@ def test_unreachable_desired_pose_stops_the_run_naming_the_leg(tmp_path):
 def test_mandrel_that_does_not_fit_is_rejected_before_running(tmp_path):
     path = scenario(tmp_path, "units:\n  robot:\n    options: {mandrel: {branch_length: 2.0}}\n")
     with pytest.raises(ScenarioError) as err:
-        plan_scenario(path)
+        plan_scenario(path, [BASE.parent])
     (problem,) = err.value.problems
     assert problem.path == "units.robot.options"
     assert "branch" in problem.message
@@ -52,6 +52,6 @@ def test_mandrel_that_does_not_fit_is_rejected_before_running(tmp_path):
 def test_mistyped_mandrel_field_is_rejected(tmp_path):
     path = scenario(tmp_path, "units:\n  robot:\n    options: {mandrel: {raduis: 0.03}}\n")
     with pytest.raises(ScenarioError) as err:
-        plan_scenario(path)
+        plan_scenario(path, [BASE.parent])
     (problem,) = err.value.problems
     assert problem.path == "units.robot.options" and "raduis" in problem.message

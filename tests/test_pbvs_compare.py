@@ -36,7 +36,7 @@ def comparison(tmp_path_factory):
         "  pose_tracking: {window: [2 s]}\n"
         "  control_effort: {window: [2 s]}\n"
     )
-    plan = plan_scenario(short)
+    plan = plan_scenario(short, [SCENARIOS])
     results = run_comparison(plan, folder, progress=False, stop_ns=parse_duration("5 s"))
     return plan, folder, results
 

@@ -103,7 +103,7 @@ def test_missing_fmu(tmp_path):
     text = GOOD.replace("  hold:", "  ctrl: {kind: fmu, path: missing.fmu}\n  hold:")
     (problem,) = problems_of(write(tmp_path, text))
     assert problem.path == "units.ctrl.path"
-    assert "FMU file not found: missing.fmu" in problem.message
+    assert "no such file: 'missing.fmu'" in problem.message
 
 
 def test_bad_duration_and_wrong_type(tmp_path):

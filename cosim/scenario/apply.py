@@ -8,6 +8,7 @@ Nothing is instantiated or run here: units are constructed and described only.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,13 +36,14 @@ class Plan:
     variants: dict[str, Plan] = field(default_factory=dict)  # compare: name -> plan
 
 
-def plan_scenario(path: str | Path) -> Plan:
+def plan_scenario(path: str | Path, allow_paths: Sequence[str | Path] = ()) -> Plan:
     """Load, check and wire a scenario file; raise ScenarioError with every problem found.
 
     A scenario with a `compare:` section is checked with every variant applied too, so a bad
-    variant is reported before anything runs (see cosim.compare)."""
+    variant is reported before anything runs (see cosim.compare). Files it reads must lie in
+    its folder tree or in `allow_paths` (cosim.scenario.files)."""
     path = Path(path)
-    scenario, data, problems = load_scenario(path)
+    scenario, data, problems = load_scenario(path, allow_paths)
     if problems:  # schema problems first: wiring a half-parsed file would only add noise
         raise ScenarioError(problems)
     plan = wire(scenario, data, path, problems)
@@ -103,6 +105,9 @@ def _add_unit(
         return
     except (ValueError, TypeError, OSError) as e:
         problems.add(f"{where}.options", str(e))
+        return
+    except Exception as e:  # noqa: BLE001 - a bad option must not end validation in a traceback
+        problems.add(f"{where}.options", f"cannot build the unit: {type(e).__name__}: {e}")
         return
     period = cfg.period if cfg.period is not None else s.time.step
     if period <= 0:

@@ -3,16 +3,58 @@
 Loading is strict (cosim.scenario.strict): unknown keys, wrong types and bad durations are
 errors naming the file and the key path. Types used here that the loader understands:
 str, int, float, bool, Duration (number = seconds, or '1 ms'), Value (number or list of
-numbers), list[...], dict[str, ...], Optional, Literal and nested dataclasses.
+numbers), InputPath (a file the scenario reads), list[...], dict[str, ...], Optional, Literal,
+Annotated ranges (strict.Range) and nested dataclasses. A dataclass's `check(path, problems,
+clean)` holds the rules that span fields; a new section (dataclass + field on Scenario) needs
+nothing else.
+
+Names: unit names are ASCII identifiers (they appear in `unit.port` and CSV headers); the
+scenario, metric, plot and variant names become file or folder names, so they are
+`SAFE_NAME`: ASCII letters, digits, `_ . + -`, starting with a letter or digit, at most 64
+characters (no `/`, no `..`, no absolute path: nothing can name a file outside the results
+folder). Durations are 0 .. 1e6 s; a period is at most the scenario's span (stop - start).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
-from typing import Any, Literal, NewType
+from typing import TYPE_CHECKING, Any, Literal, NewType
+
+from cosim.time import format_ns
+
+if TYPE_CHECKING:
+    from cosim.scenario.strict import Problems
 
 Duration = NewType("Duration", int)  # nanoseconds; YAML: 0.5 (s) or "34.483 ms"
 Value = NewType("Value", tuple)  # a number or a list of numbers -> tuple[float, ...]
+InputPath = NewType("InputPath", str)  # a file read by the scenario -> its absolute path
+
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}", re.ASCII)
+UNIT_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}", re.ASCII)
+# options whose value is a file the unit reads: checked and resolved like InputPath
+PATH_OPTION = re.compile(r"(file|path|.*_file|.*_path)", re.ASCII)
+
+
+def name_problem(name: object, pattern: re.Pattern = SAFE_NAME) -> str | None:
+    """Why `name` is not a usable name (None if it is)."""
+    if isinstance(name, str) and pattern.fullmatch(name):
+        return None
+    from cosim.scenario.files import shown
+
+    text = shown(name) if isinstance(name, str) else repr(name)
+    if pattern is UNIT_NAME:
+        return f"unit name {text} must be an ASCII identifier (letters, digits, _; at most 64)"
+    return (
+        f"name {text} must be 1-64 ASCII letters, digits or _ . + -, starting with a letter or "
+        "digit (it names a file or folder)"
+    )
+
+
+def safe_stem(stem: str) -> str:
+    """A default scenario name from a file name: unsafe characters become '_'."""
+    name = re.sub(r"[^A-Za-z0-9_.+-]", "_", stem, flags=re.ASCII).lstrip("._+-")[:64]
+    return name or "scenario"
 
 
 @dataclass
@@ -28,12 +70,22 @@ class UnitConfig:
     period: Duration | None = None  # step period; default time.step
     controller: str | None = None  # kind controller: registry name (`cosim list`)
     fmi: Literal[2, 3] = 2  # kind controller: FMI version of the exported FMU
-    path: str | None = None  # kind fmu: path of the .fmu (relative to the scenario file)
+    path: InputPath | None = None  # kind fmu: the .fmu (relative to the file that names it)
     build: dict[str, Any] = field(default_factory=dict)  # build-time options of a controller
     options: dict[str, Any] = field(default_factory=dict)  # constructor options of the unit
     parameters: dict[str, Value] = field(default_factory=dict)  # parameter values
     inputs: dict[str, Value] = field(default_factory=dict)  # held values of unconnected inputs
     feedthrough: bool | None = None  # kind fmu: override the output timing (see cosim.unit)
+
+    def check(self, path: str, problems: Problems, clean: bool) -> None:
+        """Options that name a file (`file`, `*_path`, ...) are read paths: resolved, confined."""
+        from cosim.scenario.strict import convert
+
+        for key, value in list(self.options.items()):
+            if isinstance(key, str) and PATH_OPTION.fullmatch(key) and isinstance(value, str):
+                resolved = convert(InputPath, value, f"{path}.options.{key}", problems)
+                if resolved is not None:
+                    self.options[key] = resolved
 
 
 @dataclass
@@ -87,6 +139,12 @@ class CompareConfig:
     tables: list[str] = field(default_factory=list)  # metric names tabulated across variants
     plots: list[str] = field(default_factory=list)  # plot names overlaid across variants
 
+    def check(self, path: str, problems: Problems, clean: bool) -> None:
+        for name in self.variants:
+            message = name_problem(name)
+            if message:
+                problems.add(f"{path}.variants.{name}", message)
+
 
 @dataclass
 class Scenario:
@@ -101,3 +159,30 @@ class Scenario:
     metrics: dict[str, MetricConfig] = field(default_factory=dict)
     plots: dict[str, PlotConfig] = field(default_factory=dict)
     compare: CompareConfig | None = None  # run variants and compare them (cosim.compare)
+
+    def check(self, path: str, problems: Problems, clean: bool) -> None:
+        """Names that become files and folders; periods within the scenario's span."""
+        if self.name:
+            message = name_problem(self.name)
+            if message:
+                problems.add("name", message)
+        sections = (("units", UNIT_NAME), ("metrics", SAFE_NAME), ("plots", SAFE_NAME))
+        for section, pattern in sections:
+            for key in getattr(self, section):
+                message = name_problem(key, pattern)
+                if message:
+                    problems.add(f"{section}.{key}", message)
+        if any(p.path.startswith("time") for p in problems):
+            return  # the span is unknown
+        span = self.time.stop - self.time.start
+        if span <= 0:
+            return  # reported with the wiring (time.stop must be after time.start)
+        periods = [("time.step", self.time.step), ("record.period", self.record.period)]
+        periods += [(f"units.{n}.period", u.period) for n, u in self.units.items() if u]
+        for where, period in periods:
+            if period is not None and period > span:
+                problems.add(
+                    where,
+                    f"a period of {format_ns(period)} is longer than the scenario's span "
+                    f"(stop - start = {format_ns(span)})",
+                )

@@ -1,40 +1,112 @@
 """Strict conversion of parsed YAML into the schema dataclasses, collecting every problem.
 
 `convert(cls, data, path, problems)` returns an instance (or None where a value is unusable)
-and appends a Problem for each unknown key, wrong type or bad duration, with its key path.
+and appends a Problem for each unknown key, wrong type or bad value, with its key path.
+
+The primitives refuse what would otherwise pass silently or crash later: non-finite numbers
+(NaN, inf: the unit holding them is named, not the one that later computes with them),
+durations beyond `MAX_DURATION_NS` or below the 1 ns resolution, fullwidth or other non-ASCII
+digits, integers beyond int64. Messages quote at most a short prefix of a bad value.
+
+Ranges for schema fields: annotate the type, e.g. `Annotated[int, Range(1, 1000)]` or the
+aliases below (`PositiveInt`, `PositiveFloat`, `PositiveDuration`, ...); the converter checks
+them and names the bound. A dataclass may define `check(self, path, problems, clean)` for rules
+that span fields; it runs after its fields converted (`clean`: without a problem).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
-from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from cosim.errors import Problem
-from cosim.scenario.schema import Duration, Value
-from cosim.time import parse_duration
+from cosim.scenario.files import InputFileError, PathPolicy, shown
+from cosim.scenario.schema import Duration, InputPath, Value
+from cosim.time import NS_PER_S, DurationRangeError, format_ns, parse_duration
+
+MAX_DURATION_NS = 1_000_000 * NS_PER_S  # 1e6 s (11.6 days): any duration in a scenario
+INT64 = 2**63
 
 _HINTS: dict[type, dict[str, Any]] = {}
 
 
-class Problems(list):
-    """A list of Problem bound to one file (origin lookup for extended scenarios)."""
+@dataclass(frozen=True)
+class Range:
+    """Bounds of a number or duration: lo <= x <= hi (`open_lo`: lo < x). None = unbounded."""
 
-    def __init__(self, file: str, origin: typing.Callable[[str], str] | None = None):
+    lo: float | None = None
+    hi: float | None = None
+    open_lo: bool = False
+
+    def problem(self, x: float) -> str | None:
+        """Why `x` is out of range, or None."""
+        lo_bad = self.lo is not None and (x <= self.lo if self.open_lo else x < self.lo)
+        if lo_bad or (self.hi is not None and x > self.hi):
+            return f"expected {self.describe()}, got {x!r}"
+        return None
+
+    def describe(self) -> str:
+        lo = None if self.lo is None else ("> " if self.open_lo else ">= ") + f"{self.lo:g}"
+        hi = None if self.hi is None else f"<= {self.hi:g}"
+        return "a value " + " and ".join(b for b in (lo, hi) if b)
+
+
+PositiveInt = Annotated[int, Range(1, None)]  # >= 1, e.g. substeps, harmonics
+NonNegativeInt = Annotated[int, Range(0, None)]
+PositiveFloat = Annotated[float, Range(0.0, None, open_lo=True)]  # > 0, e.g. a tolerance
+NonNegativeFloat = Annotated[float, Range(0.0, None)]
+PositiveDuration = Annotated[Duration, Range(0, None, open_lo=True)]  # > 0, e.g. a period
+
+
+def bounded_int(lo: int, hi: int) -> Any:
+    """An integer field type with lo <= x <= hi (e.g. `substeps: bounded_int(1, 1000) = 1`)."""
+    return Annotated[int, Range(lo, hi)]
+
+
+def bounded_float(lo: float | None, hi: float | None, open_lo: bool = False) -> Any:
+    """A finite float field type within [lo, hi] (or (lo, hi] with open_lo)."""
+    return Annotated[float, Range(lo, hi, open_lo)]
+
+
+class Problems(list):
+    """A list of Problem bound to one file (origin lookup for extended scenarios).
+
+    `paths` is where the scenario may read files (InputPath fields resolve through it)."""
+
+    def __init__(
+        self,
+        file: str,
+        origin: typing.Callable[[str], str] | None = None,
+        paths: PathPolicy | None = None,
+    ):
         super().__init__()
         self.file = file
         self.origin = origin
+        from pathlib import Path
+
+        self.paths = paths or PathPolicy.for_scenario(Path(file))
         self.broken_units: set[str] = set()  # reported once; references to them stay quiet
 
     def add(self, path: str, message: str) -> None:
         file = self.origin(path) if self.origin else self.file
         self.append(Problem(file, path, message))
 
+    def file_of(self, path: str) -> str:
+        """The file that set the key `path` (its folder is the base of relative paths)."""
+        return self.origin(path) if self.origin else self.file
+
+    def trial(self) -> Problems:
+        """An empty list with the same file, origins and path policy (to try a conversion)."""
+        return Problems(self.file, self.origin, self.paths)
+
 
 def _hints(cls: type) -> dict[str, Any]:
     if cls not in _HINTS:
-        _HINTS[cls] = get_type_hints(cls)
+        _HINTS[cls] = get_type_hints(cls, include_extras=True)
     return _HINTS[cls]
 
 
@@ -44,12 +116,28 @@ def _join(path: str, key: object) -> str:
     return f"{path}.{key}" if path else str(key)
 
 
+def _got(data: Any) -> str:
+    return shown(data) if isinstance(data, str) else shown_value(data)
+
+
+def shown_value(data: Any, limit: int = 80) -> str:
+    """A short repr of any parsed value (a long list or mapping is cut)."""
+    r = repr(data)
+    return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
 def _describe(tp: Any) -> str:
     if tp is Duration:
         return "a duration such as '1 ms' or 0.5 (seconds)"
     if tp is Value:
-        return "a number or a list of numbers"
+        return "a finite number or a list of finite numbers"
+    if tp is InputPath:
+        return "a file path"
     origin = get_origin(tp)
+    if origin is Annotated:
+        base, *meta = get_args(tp)
+        ranges = [m.describe() for m in meta if isinstance(m, Range)]
+        return _describe(base) + (f" ({ranges[0]})" if ranges else "")
     if origin in (Union, types.UnionType):
         return " or ".join(_describe(a) for a in get_args(tp) if a is not type(None))
     if origin is Literal:
@@ -65,40 +153,113 @@ def _describe(tp: Any) -> str:
     )
 
 
+def duration(data: Any) -> int:
+    """A scenario duration in ns: 0 <= d <= MAX_DURATION_NS, not below 1 ns unless zero.
+
+    ValueError (never OverflowError) naming what was expected."""
+    if isinstance(data, float) and not math.isfinite(data):
+        raise ValueError(f"expected a finite duration, got {data!r}")
+    if isinstance(data, str) and len(data) > 80:
+        raise ValueError(f"expected a duration such as '1 ms', got {shown(data)}")
+    too_long = f"expected a duration <= {format_ns(MAX_DURATION_NS)}, got {_got(data)}"
+    try:
+        ns = parse_duration(data)
+    except DurationRangeError:
+        raise ValueError(too_long) from None
+    except ValueError as e:
+        raise ValueError(str(e) if not isinstance(data, str) else _duration_hint(data)) from None
+    if ns < 0:
+        raise ValueError(f"expected a duration >= 0, got {_got(data)}")
+    if ns > MAX_DURATION_NS:
+        raise ValueError(too_long)
+    if ns == 0 and _nonzero(data):
+        raise ValueError(f"{_got(data)} is below the 1 ns resolution of simulation time")
+    return ns
+
+
+def _duration_hint(text: str) -> str:
+    if any(c.isdigit() and not c.isascii() for c in text):
+        return f"expected ASCII digits in a duration, got {shown(text)}"
+    try:
+        parse_duration(text)
+    except ValueError as e:
+        message = str(e)
+        return message if len(message) < 200 else f"not a duration: {shown(text)}"
+    return f"not a duration: {shown(text)}"
+
+
+def _nonzero(data: Any) -> bool:
+    if isinstance(data, int | float):
+        return data != 0
+    digits = str(data).split("e")[0].split("E")[0]
+    return any(c in "123456789" for c in digits)
+
+
+def finite_number(data: Any) -> float:
+    """A finite float from an int or float (not a bool); ValueError otherwise."""
+    if isinstance(data, bool) or not isinstance(data, int | float):
+        raise ValueError(f"expected a number, got {_got(data)}")
+    if isinstance(data, int) and abs(data) >= INT64:
+        raise ValueError(f"expected a number within int64 range, got {_got(data)}")
+    value = float(data)
+    if not math.isfinite(value):
+        raise ValueError(f"expected a finite number, got {value!r}")
+    return value
+
+
 def convert(tp: Any, data: Any, path: str, problems: Problems) -> Any:
     """Convert `data` to type `tp`; on failure add a problem and return None."""
     if tp is Any:
         return data
     if tp is Duration:
         try:
-            return parse_duration(data)
+            return duration(data)
         except ValueError as e:
             problems.add(path, str(e))
             return None
     if tp is Value:
         return _value(data, path, problems)
+    if tp is InputPath:
+        return _input_path(data, path, problems)
     origin = get_origin(tp)
+    if origin is Annotated:
+        return _annotated(tp, data, path, problems)
     if origin in (Union, types.UnionType):
         return _union(tp, data, path, problems)
     if origin is Literal:
         if data in get_args(tp) and type(data) is not bool:
             return data
-        problems.add(path, f"expected {_describe(tp)}, got {data!r}")
+        problems.add(path, f"expected {_describe(tp)}, got {_got(data)}")
         return None
     if origin is list:
         if not isinstance(data, list):
-            problems.add(path, f"expected {_describe(tp)}, got {data!r}")
+            problems.add(path, f"expected {_describe(tp)}, got {_got(data)}")
             return None
         return [convert(get_args(tp)[0], v, _join(path, i), problems) for i, v in enumerate(data)]
     if origin is dict:
         if not isinstance(data, dict):
-            problems.add(path, f"expected a mapping, got {data!r}")
+            problems.add(path, f"expected a mapping, got {_got(data)}")
             return None
         vt = get_args(tp)[1]
         return {str(k): convert(vt, v, _join(path, k), problems) for k, v in data.items()}
     if dataclasses.is_dataclass(tp):
         return _dataclass(tp, data, path, problems)
     return _scalar(tp, data, path, problems)
+
+
+def _annotated(tp: Any, data: Any, path: str, problems: Problems) -> Any:
+    base, *meta = get_args(tp)
+    before = len(problems)
+    value = convert(base, data, path, problems)
+    if value is None or len(problems) > before:
+        return value
+    for m in meta:
+        if isinstance(m, Range):
+            message = m.problem(value)
+            if message:
+                problems.add(path, message)
+                return None
+    return value
 
 
 def _scalar(tp: Any, data: Any, path: str, problems: Problems) -> Any:
@@ -109,9 +270,18 @@ def _scalar(tp: Any, data: Any, path: str, problems: Problems) -> Any:
         or (tp is str and isinstance(data, str))
     )
     if not ok:
-        problems.add(path, f"expected {_describe(tp)}, got {data!r}")
+        problems.add(path, f"expected {_describe(tp)}, got {_got(data)}")
         return None
-    return float(data) if tp is float else data
+    if tp is int and abs(data) >= INT64:
+        problems.add(path, f"expected an integer within int64 range, got {_got(data)}")
+        return None
+    if tp is float:
+        try:
+            return finite_number(data)
+        except ValueError as e:
+            problems.add(path, str(e))
+            return None
+    return data
 
 
 def _union(tp: Any, data: Any, path: str, problems: Problems) -> Any:
@@ -121,40 +291,65 @@ def _union(tp: Any, data: Any, path: str, problems: Problems) -> Any:
     for arg in args:
         if arg is type(None):
             continue
-        trial = Problems(problems.file)
+        trial = problems.trial()
         value = convert(arg, data, path, trial)
         if not trial:
             return value
     options = [a for a in args if a is not type(None)]
     if len(options) == 1:
         return convert(options[0], data, path, problems)
-    problems.add(path, f"expected {_describe(tp)}, got {data!r}")
+    problems.add(path, f"expected {_describe(tp)}, got {_got(data)}")
     return None
 
 
 def _value(data: Any, path: str, problems: Problems) -> tuple[float, ...] | None:
     items = data if isinstance(data, list) else [data]
-    if items and all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):
-        return tuple(float(v) for v in items)
-    problems.add(path, f"expected a number or a list of numbers, got {data!r}")
-    return None
+    if not items or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):
+        problems.add(path, f"expected a number or a list of numbers, got {_got(data)}")
+        return None
+    out = []
+    for i, v in enumerate(items):
+        try:
+            out.append(finite_number(v))
+        except ValueError as e:
+            where = _join(path, i) if isinstance(data, list) else path
+            problems.add(where, str(e))
+            return None
+    return tuple(out)
+
+
+def _input_path(data: Any, path: str, problems: Problems) -> str | None:
+    """A path the scenario reads: resolved against the folder of the file that wrote it."""
+    from pathlib import Path
+
+    base = Path(problems.file_of(path)).parent
+    try:
+        return str(problems.paths.resolve(data, base))
+    except InputFileError as e:
+        problems.add(path, str(e))
+        return None
 
 
 def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        problems.add(path, f"expected a mapping, got {data!r}")
+        problems.add(path, f"expected a mapping, got {_got(data)}")
         return None
     hints = _hints(cls)
     fields = {f.name for f in dataclasses.fields(cls)}
     kwargs = {}
+    before = len(problems)
     for key, value in data.items():
         if key not in fields:
             near = ", ".join(sorted(fields))
-            problems.add(_join(path, key), f"unknown key {key!r}; expected one of: {near}")
+            problems.add(_join(path, key), f"unknown key {_got(key)}; expected one of: {near}")
             continue
         converted = convert(hints[key], value, _join(path, key), problems)
         if converted is not None or value is None:
             kwargs[key] = converted
-    return cls(**kwargs)
+    obj = cls(**kwargs)
+    check = getattr(obj, "check", None)
+    if callable(check):
+        check(path, problems, clean=len(problems) == before)
+    return obj

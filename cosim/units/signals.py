@@ -8,10 +8,13 @@ only on t: feedthrough units without inputs (they step first at every instant).
 from __future__ import annotations
 
 import csv
+import io
+import re
 from pathlib import Path
 
 import numpy as np
 
+from cosim.scenario.files import MAX_TABLE_BYTES, InputFileError, read_text
 from cosim.unit import Port, UnitDescription
 from cosim.units.builtin import BuiltinUnit
 
@@ -126,23 +129,50 @@ class Table(BuiltinUnit):
         return {"y": y, "y_dot": slope, "y_ddot": np.zeros_like(y)}
 
 
+_NUMBER = re.compile(r"[ \t]*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?[ \t]*")
+
+
 def read_table(path: Path, columns: list[str] | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Read a CSV table with a header; ValueError names the file and what is wrong."""
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
+    """Read a CSV table with a header; ValueError names the file, line and column at fault.
+
+    Bounded (a regular UTF-8 file of at most MAX_TABLE_BYTES); every row as wide as the
+    header; every cell an ASCII decimal number, finite. Messages never quote the file's
+    content (a path may point at a file the user did not mean to show)."""
+    try:
+        text = read_text(Path(path), MAX_TABLE_BYTES)
+    except InputFileError as e:
+        raise ValueError(f"{path}: {e}") from None
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text, newline="")) if r]
+    except csv.Error as e:
+        raise ValueError(f"{path}: not a readable CSV table ({e})") from None
     if len(rows) < 3:
         raise ValueError(f"{path}: a table needs a header and at least two rows")
     header = [h.strip() for h in rows[0]]
-    chosen = columns or header[1:]
+    if len(header) < 2:
+        raise ValueError(f"{path}: the header needs a time column and at least one more")
+    chosen = list(columns) if columns is not None else header[1:]
+    if not chosen or not all(isinstance(c, str) for c in chosen):
+        raise ValueError(f"{path}: columns must be a non-empty list of column names")
     missing = [c for c in chosen if c not in header[1:]]
     if missing:
-        raise ValueError(f"{path}: no column(s) {missing}; header is {header}")
-    idx = [header.index(c) for c in chosen]
-    values = np.array([[float(r[0])] + [float(r[i]) for i in idx] for r in rows[1:] if r], float)
+        raise ValueError(f"{path}: no column(s) {missing} in its header")
+    values = np.empty((len(rows) - 1, len(header)))
+    for i, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ValueError(f"{path}: row {i} has {len(row)} fields, the header {len(header)}")
+        for j, cell in enumerate(row):
+            if not _NUMBER.fullmatch(cell):
+                raise ValueError(f"{path}: row {i}, column {j + 1}: not a decimal number")
+            values[i - 2, j] = float(cell)
+    if not np.all(np.isfinite(values)):
+        i, j = np.argwhere(~np.isfinite(values))[0]
+        raise ValueError(f"{path}: row {i + 2}, column {j + 1}: not a finite number")
     t = values[:, 0]
     if np.any(np.diff(t) <= 0):
         raise ValueError(f"{path}: the time column must increase strictly")
-    return t, values[:, 1:], chosen
+    idx = [header.index(c) for c in chosen]
+    return t, values[:, idx], chosen
 
 
 class Constant(BuiltinUnit):
