@@ -17,6 +17,8 @@ after start(). FMU states from save_state() stay valid until end().
 
 from __future__ import annotations
 
+import atexit
+import os
 import re
 import shutil
 import tempfile
@@ -27,15 +29,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
+from cosim.units import fmu_archive
 from cosim.units.fmi_calls import Fmi2Api, Fmi3Api, FmiApi, FmiCallError
+from cosim.units.fmu_archive import FmuFileError
 
-__all__ = ["FmuUnit", "FmuState", "FmiCallError"]
+__all__ = ["FmuUnit", "FmuState", "FmiCallError", "FmuFileError"]
 
 _STRUCTURED = re.compile(r"^(?P<base>[^\[\]]+)\[(?P<idx>\d+(?:\s*,\s*\d+)*)\]$")
 _REAL_TYPES = {"Real", "Float64"}
@@ -106,10 +109,14 @@ class FmuUnit(Unit):
     ):
         super().__init__(name)
         self.path = Path(path)
-        self.md = read_model_description(str(self.path))
+        self.md = fmu_archive.read_model_description(self.path)  # FmuFileError if unusable
         if self.md.coSimulation is None:
-            raise ValueError(f"{self.path.name}: not a co-simulation FMU")
+            raise FmuFileError(self.path, "not a co-simulation FMU")
+        if str(self.md.fmiVersion)[:1] not in ("2", "3"):
+            raise FmuFileError(self.path, f"FMI version {self.md.fmiVersion!r} (need 2.0 or 3.0)")
         self.fmi_version = int(self.md.fmiVersion[0])
+        fmu_archive.check_model(self.path, self.md)
+        fmu_archive.check_binary(self.path, self.md.coSimulation.modelIdentifier, self.fmi_version)
         self.feedthrough = feedthrough
         self.start_values = dict(start_values or {})
         self.logging_on = logging_on
@@ -153,19 +160,29 @@ class FmuUnit(Unit):
         if unknown:
             raise KeyError(f"{self.name}: no input or parameter {unknown} (known: {sorted(known)})")
         self._setup_args = ({k: np.asarray(v, float) for k, v in values.items()}, to_s(start_ns))
-        self._unzip = Path(tempfile.mkdtemp(prefix=f"fmu-{self.name}-"))
-        extract(str(self.path), unzipdir=str(self._unzip))
-        cs = self.md.coSimulation
-        cls, api_cls = (FMU2Slave, Fmi2Api) if self.fmi_version == 2 else (FMU3Slave, Fmi3Api)
-        slave = cls(
-            guid=self.md.guid,
-            unzipDirectory=str(self._unzip),
-            modelIdentifier=cs.modelIdentifier,
-            instanceName=self.name,
-        )
-        self._api = api = api_cls(slave)
-        api.instantiate(self.name, self.md.guid, self._unzip, self.logging_on)
-        self._initialize()
+        try:
+            self._unzip = extraction_folder(self.name)
+            fmu_archive.extract(self.path, self._unzip)
+            cs = self.md.coSimulation
+            cls, api_cls = (FMU2Slave, Fmi2Api) if self.fmi_version == 2 else (FMU3Slave, Fmi3Api)
+            cwd = os.getcwd()
+            try:  # fmpy changes into the library's folder to load it, and may not change back
+                slave = cls(
+                    guid=self.md.guid,
+                    unzipDirectory=str(self._unzip),
+                    modelIdentifier=cs.modelIdentifier,
+                    instanceName=self.name,
+                )
+            except Exception as e:  # noqa: BLE001 - fmpy raises bare Exception on a failed load
+                raise FmuFileError(self.path, f"cannot load its binary: {str(e)[-200:]}") from None
+            finally:
+                os.chdir(cwd)
+            self._api = api = api_cls(slave)
+            api.instantiate(self.name, self.md.guid, self._unzip, self.logging_on)
+            self._initialize()
+        except BaseException:
+            self.end()  # the extraction folder goes, whatever failed
+            raise
 
     @property
     def _fmi(self) -> FmiApi:
@@ -239,7 +256,7 @@ class FmuUnit(Unit):
             _quietly(api.free_instance)
             _quietly(api.slave.freeLibrary)
         if self._unzip is not None:
-            shutil.rmtree(self._unzip, ignore_errors=True)
+            remove_extraction(self._unzip)
             self._unzip = None
 
     # --- state ---
@@ -269,6 +286,55 @@ class FmuUnit(Unit):
     def _require_state(self) -> None:
         if not self.supports_state:
             raise NotImplementedError(f"FMU {self.path.name} cannot get and set its state")
+
+
+# --- extraction folders: removed by end(), at interpreter exit, or by the next process ---
+_PREFIX = "afp-fmu-"
+_live: set[Path] = set()
+
+
+def extraction_folder(unit: str) -> Path:
+    """A fresh folder `afp-fmu-<pid>-<unit>-*` in TMPDIR, removed at exit if still there.
+
+    Folders left by a process that no longer exists (killed by SIGKILL) are removed first."""
+    _sweep_stale()
+    safe = re.sub(r"[^A-Za-z0-9_]", "_", unit)[:40]
+    folder = Path(tempfile.mkdtemp(prefix=f"{_PREFIX}{os.getpid()}-{safe}-"))
+    _live.add(folder)
+    return folder
+
+
+def remove_extraction(folder: Path) -> None:
+    shutil.rmtree(folder, ignore_errors=True)
+    _live.discard(folder)
+
+
+@atexit.register
+def _remove_all() -> None:
+    for folder in list(_live):
+        remove_extraction(folder)
+
+
+def _sweep_stale() -> None:
+    root = Path(tempfile.gettempdir())
+    try:
+        entries = list(root.glob(f"{_PREFIX}*"))
+    except OSError:
+        return
+    for folder in entries:
+        pid = folder.name[len(_PREFIX) :].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # exists, owned by someone else
+    return True
 
 
 def _quietly(fn, *args) -> None:

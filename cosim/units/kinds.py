@@ -66,10 +66,13 @@ def _fmu(name: str, cfg: UnitConfig, base: Path) -> Unit:
     path = (base / cfg.path).resolve()
     if not path.is_file():
         raise KindError("path", f"FMU file not found: {cfg.path} (looked at {path})")
-    from cosim.units.fmu import FmuUnit
+    from cosim.units.fmu import FmuFileError, FmuUnit
 
     ft = True if cfg.feedthrough is None else cfg.feedthrough
-    return FmuUnit(name, path, feedthrough=ft, **cfg.options)
+    try:
+        return FmuUnit(name, path, feedthrough=ft, **cfg.options)
+    except FmuFileError as e:  # a broken archive, modelDescription or binary: the path's fault
+        raise KindError("path", str(e)) from e
 
 
 def _table(name: str, cfg: UnitConfig, base: Path) -> Unit:
