@@ -11,7 +11,9 @@ modelDescription.xml; gcc compiles the generic wrapper (fmus/src) with the gener
 Cache: the key hashes the function serialization, the layout (via modelDescription.xml and the
 model header), the wrapper sources, the FMI version and the compiler command. The cache
 directory is `$AFP_COSIM_FMU_CACHE` or `<repo>/.fmu-cache/`; a hit returns the cached file
-without running the compiler.
+without running the compiler, once `fmus.cache` has verified it (stored content hash, the
+modelDescription the build would write); a corrupt entry is rebuilt with a warning. Builds are
+atomic (a `build-*` folder, one rename).
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ import hashlib
 import os
 import shutil
 import subprocess
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -30,6 +31,7 @@ import numpy as np
 
 from controllers.spec import StepFunction
 from cosim.errors import BuildError
+from fmus import cache
 from fmus.model_description import guid, model_description_xml, scalar_names
 
 SRC_DIR = Path(__file__).resolve().parent / "src"
@@ -79,7 +81,7 @@ def build_fmu(step: StepFunction, fmi_version: int = 2, out_dir: Path | None = N
     header = model_header(step)
     key = _cache_key(step, fmi_version, xml, header)
     target = cache_dir() / key / fmu_file_name(step, fmi_version)
-    if not target.exists():
+    if cache.lookup(target, xml) is None:
         _build_into(step, fmi_version, xml, header, target)
     if out_dir is None:
         return target
@@ -150,8 +152,7 @@ def _c_special(v: float) -> str:
 
 def _build_into(step: StepFunction, fmi_version: int, xml: str, header: str, target: Path) -> None:
     global _compile_count
-    target.parent.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix="build-", dir=target.parent.parent))
+    work = cache.new_build_folder(target.parent.parent)
     try:
         src = work / "sources"
         src.mkdir()
@@ -177,10 +178,10 @@ def _build_into(step: StepFunction, fmi_version: int, xml: str, header: str, tar
         (work / "modelDescription.xml").write_text(xml)
         if fmi_version == 3:
             (src / "buildDescription.xml").write_text(_build_description(step, c_files))
-        packed = work / target.name
-        _zip(work, packed)
-        target.parent.mkdir(exist_ok=True)
-        os.replace(packed, target)
+        entry = work / "entry"
+        entry.mkdir()
+        _zip(work, entry / target.name)
+        cache.commit(entry, target)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -211,7 +212,7 @@ def _build_description(step: StepFunction, c_files: list[Path]) -> str:
 
 
 def _zip(root: Path, out: Path) -> None:
-    members = sorted(p for p in root.rglob("*") if p.is_file() and p != out)
+    members = sorted(p for p in root.rglob("*") if p.is_file() and out.parent not in p.parents)
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
         for p in members:
             info = zipfile.ZipInfo(p.relative_to(root).as_posix(), date_time=_ZIP_DATE)

@@ -171,7 +171,8 @@ def _mutate_data(rng: random.Random, name: str, data: dict) -> Case:
         _get(d, target)[rng.choice(["omegaa", "solvr", "tme", "unitz", "x"])] = 1
         return Case("unknown_key", "invalid", dump(d))
     if kind == "zero_period":
-        where = rng.choice([("time", "step")] + [("units", u, "period") for u in d.get("units", {})])
+        units = d.get("units") or {}
+        where = rng.choice([("time", "step")] + [("units", u, "period") for u in units])
         if where[0] == "time":
             d.setdefault("time", {})["step"] = rng.choice([0, "0 ms", "0 s"])
         else:
