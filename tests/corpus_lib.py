@@ -181,8 +181,9 @@ def _mutate_data(rng: random.Random, name: str, data: dict) -> Case:
     if kind == "int":
         d["seed"] = rng.choice([2**64, 1.5, "1", True, [1], -(2**70)])
         return Case("int", "invalid", dump(d))
-    if kind == "float_field" and d.get("metrics"):
-        m = rng.choice(list(d["metrics"]))
+    metrics = [m for m, c in (d.get("metrics") or {}).items() if isinstance(c, dict)]
+    if kind == "float_field" and metrics:
+        m = rng.choice(metrics)
         d["metrics"][m]["scale"] = rng.choice([float("nan"), float("inf"), "big", True])
         return Case("float_field", "invalid", dump(d))
     if kind == "connection" and not d.get("extends"):
