@@ -22,7 +22,7 @@ _UNIT_NS = {
 # ASCII digits only (`\d` would take '１' for 1), at most 30 of them, a short exponent
 _DURATION = re.compile(
     r"^[ ]*([+-]?(?:[0-9]{1,30}\.?[0-9]{0,30}|\.[0-9]{1,30})(?:[eE][+-]?[0-9]{1,4})?)"
-    r"[ ]*([a-zµ]{0,3})[ ]*$"
+    r"[ ]*([a-zµ]{0,8})[ ]*$"
 )
 MAX_NS = 2**63 - 1  # int64 nanoseconds: about 292 years
 

@@ -6,6 +6,7 @@ else is replaced; `null` removes a key). Problems name the file each key came fr
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ _Loader: type = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _MERGE = "tag:yaml.org,2002:merge"
 _INT = "tag:yaml.org,2002:int"
 _TIMESTAMP = "tag:yaml.org,2002:timestamp"
+_QUOTED = re.compile(r"'[^'\s]{4,}'|\"[^\"\s]{4,}\"")  # short or spaced text stays
 
 
 def read_yaml(path: Path) -> dict:
@@ -72,6 +74,7 @@ def _yaml_message(e: yaml.MarkedYAMLError) -> str:
     mark = e.problem_mark or e.context_mark
     where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
     what = e.problem or e.context or "syntax error"
+    what = _QUOTED.sub("'...'", what)  # an alias or tag name is the file's text: not repeated
     return f"{where}invalid YAML: {what}"[:200]
 
 
