@@ -167,7 +167,7 @@ def _mutate_data(rng: random.Random, name: str, data: dict) -> Case:
         targets = [()] + [(s,) for s in ("time", "record") if isinstance(d.get(s), dict)]
         targets += [("units", u) for u in d.get("units", {})]
         targets += [("metrics", m) for m in d.get("metrics") or {}]
-        target = rng.choice(targets)
+        target = rng.choice([t for t in targets if isinstance(_get(d, t), dict)])
         _get(d, target)[rng.choice(["omegaa", "solvr", "tme", "unitz", "x"])] = 1
         return Case("unknown_key", "invalid", dump(d))
     if kind == "zero_period":
@@ -366,14 +366,22 @@ def generate(seed: int, n: int) -> list[Case]:
     cases = []
     for _ in range(n):
         name = rng.choice(names)
-        pick = rng.random()
-        if pick < 0.55:
-            cases.append(_mutate_data(rng, name, corpus.sources[name]))
-        elif pick < 0.8:
-            cases.append(_mutate_text(rng, name, corpus.texts[name]))
+        for _attempt in range(10):  # a mutation that does not fit this scenario: draw again
+            pick = rng.random()
+            try:
+                if pick < 0.55:
+                    case = _mutate_data(rng, name, corpus.sources[name])
+                elif pick < 0.8:
+                    case = _mutate_text(rng, name, corpus.texts[name])
+                else:
+                    case = _file_case(rng, name, corpus.sources[name])
+                break
+            except (TypeError, KeyError, AttributeError, IndexError, StopIteration):
+                continue
         else:
-            cases.append(_file_case(rng, name, corpus.sources[name]))
-        cases[-1].notes = f"{name}: {cases[-1].notes}"
+            case = _mutate_text(rng, name, corpus.texts[name])
+        case.notes = f"{name}: {case.notes}"
+        cases.append(case)
     return cases
 
 

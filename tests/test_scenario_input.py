@@ -241,3 +241,10 @@ def test_cli_allow_path(tmp_path, capsys):
     assert main(["validate", str(scenario)]) == 1
     assert "pass --allow-path DIR" in capsys.readouterr().err
     assert main(["validate", "--allow-path", str(tmp_path), str(scenario)]) == 0
+
+
+@pytest.mark.parametrize("omega0", ["0", "-0.1"])
+def test_a_kind_checks_its_own_parameter_ranges_while_planning(tmp_path, omega0):
+    text = BASE + f"  f: {{kind: fourier, parameters: {{omega0: {omega0}}}}}\n"
+    path, message = one(write(tmp_path, text))
+    assert path == "units.f.parameters.omega0" and "must be > 0" in message

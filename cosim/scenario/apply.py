@@ -115,6 +115,9 @@ def _add_unit(
         return
     params = _values(cfg.parameters, desc.parameters, f"{where}.parameters", "parameter", problems)
     inputs = _values(cfg.inputs, desc.inputs, f"{where}.inputs", "input", problems)
+    check = getattr(unit, "parameter_problems", None)  # a kind's own ranges (omega0 > 0, ...)
+    for key, message in (check(params) if check else {}).items():
+        problems.add(f"{where}.parameters.{key}", message)
     if any(p.name == "seed" for p in desc.parameters) and "seed" not in params:
         params["seed"] = np.array([float(derived_seed(s.seed, name))])
     system.add(unit, period, parameters=params, initial_inputs=inputs)

@@ -90,6 +90,13 @@ class FourierSeries(BuiltinUnit):
             kind="fourier",
         )
 
+    def parameter_problems(self, given: dict[str, np.ndarray]) -> dict[str, str]:
+        """Checked while planning: eq. 5.47 divides by omega0 j."""
+        omega0 = given.get("omega0")
+        if omega0 is not None and not float(omega0[0]) > 0:
+            return {"omega0": f"must be > 0 (eq. 5.47 divides by omega0), got {float(omega0[0])}"}
+        return {}
+
     def configure(self) -> None:
         self._s = self.params["s"].reshape(self.size, self.n)
         self._c = self.params["c"].reshape(self.size, self.n)
