@@ -42,7 +42,7 @@ FILE_LEVEL = (
     "file too large",
     "not a regular file",
     "cannot read",
-    "no such file",
+    "file not found",
     "expected a mapping at the top level",
 )
 

@@ -187,12 +187,12 @@ def test_validate_names_the_unit_path_and_the_file(good, tmp_path):
         "time: {stop: 1 s}\nunits:\n  ext: {kind: fmu, path: junk.fmu}\n"
         f"  ok: {{kind: fmu, path: {good}}}\n"
     )
-    # paths are schema problems, found first; the archive is opened once the paths are good
-    (outside,) = _problems(scenario, [])
-    assert outside.path == "units.ok.path" and "outside the scenario's folder" in outside.message
+    found = {p.path: p.message for p in _problems(scenario, [])}  # both at once
+    assert "outside the scenario's folder" in found["units.ok.path"]
+    assert found["units.ext.path"].startswith("FMU junk.fmu: ")
+    assert "not a readable zip" in found["units.ext.path"]
     (broken,) = _problems(scenario, [good.parent])
-    assert broken.path == "units.ext.path" and broken.message.startswith("FMU junk.fmu: ")
-    assert "not a readable zip" in broken.message
+    assert broken.path == "units.ext.path"
 
 
 def _problems(path, allow):

@@ -60,13 +60,6 @@ def test_bad_durations(tmp_path, value, expected):
     assert path == "time.stop" and expected in message
 
 
-def test_periods_longer_than_the_span_are_refused(tmp_path):
-    text = BASE.replace("size: 2}", "size: 2}, period: 10 s").replace("step: 1 ms", "step: 2 s")
-    found = dict(problems(write(tmp_path, text)))
-    assert set(found) == {"time.step", "units.ref.period"}
-    assert "longer than the scenario's span (stop - start = 1 s)" in found["units.ref.period"]
-
-
 @pytest.mark.parametrize("value", [".nan", "[1, .nan]", ".inf", "[-.inf, 1]"])
 def test_non_finite_parameters_blame_the_unit_that_holds_them(tmp_path, value):
     path, message = one(write(tmp_path, BASE.replace("omega: 2.0", f"omega: {value}")))
@@ -143,7 +136,7 @@ def test_extends_reads_only_regular_files_inside_the_folder(tmp_path):
         "fifo.yaml": "not a regular file",
         "/dev/zero": "outside the scenario's folder",
         "sub": "not a regular file",
-        "missing.yaml": "no such file",
+        "missing.yaml": "file not found",
         "link.yaml": "outside the scenario's folder",
         f"../{outside.name}": "outside the scenario's folder; pass --allow-path DIR",
     }
@@ -229,7 +222,7 @@ def test_bad_tables(tmp_path, file, expected):
 def test_a_table_outside_may_be_allowed_and_is_still_not_echoed(tmp_path):
     text = BASE + "  tab: {kind: table, options: {file: /etc/passwd}}\n"
     path, message = one(write(tmp_path, text), ["/etc"])
-    assert path == "units.tab.options" and "root" not in message
+    assert path == "units.tab.options.file" and "root" not in message
 
 
 def test_cli_allow_path(tmp_path, capsys):

@@ -79,7 +79,7 @@ def check_regular(path: Path, given: str | None = None) -> os.stat_result:
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        raise InputFileError(f"no such file: {name}") from None
+        raise InputFileError(f"file not found: {name}") from None
     except OSError as e:
         raise InputFileError(f"cannot read {name}: {e.strerror}") from None
     if not stat.S_ISREG(st.st_mode):
@@ -94,7 +94,7 @@ def read_bytes(path: Path, limit: int) -> bytes:
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise InputFileError("no such file") from None
+        raise InputFileError("file not found") from None
     except OSError as e:
         raise InputFileError(f"cannot read: {e.strerror}") from None
     try:

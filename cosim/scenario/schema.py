@@ -12,7 +12,7 @@ Names: unit names are ASCII identifiers (they appear in `unit.port` and CSV head
 scenario, metric, plot and variant names become file or folder names, so they are
 `SAFE_NAME`: ASCII letters, digits, `_ . + -`, starting with a letter or digit, at most 64
 characters (no `/`, no `..`, no absolute path: nothing can name a file outside the results
-folder). Durations are 0 .. 1e6 s; a period is at most the scenario's span (stop - start).
+folder). Durations are 0 .. 1e6 s (cosim.scenario.strict).
 """
 
 from __future__ import annotations
@@ -20,8 +20,6 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, NewType
-
-from cosim.time import format_ns
 
 if TYPE_CHECKING:
     from cosim.scenario.strict import Problems
@@ -69,10 +67,10 @@ class UnitConfig:
     kind: str = ""  # what runs it: controller, fmu, serial_robot, sinusoid, fourier, ...
     period: Duration | None = None  # step period; default time.step
     controller: str | None = None  # kind controller: registry name (`cosim list`)
-    fmi: Literal[2, 3] = 2  # kind controller: FMI version of the exported FMU
-    path: InputPath | None = None  # kind fmu: the .fmu (relative to the file that names it)
-    build: dict[str, Any] = field(default_factory=dict)  # build-time options of a controller
-    options: dict[str, Any] = field(default_factory=dict)  # constructor options of the unit
+    fmi: Literal[2, 3] | None = None  # kind controller: FMI version of the FMU (default 2)
+    path: str | None = None  # kind fmu: the .fmu (relative to the file that names it; read_path)
+    build: dict[str, Any] | None = None  # kind controller: build-time options of its factory
+    options: dict[str, Any] = field(default_factory=dict)  # the kind's options (its schema)
     parameters: dict[str, Value] = field(default_factory=dict)  # parameter values
     inputs: dict[str, Value] = field(default_factory=dict)  # held values of unconnected inputs
     feedthrough: bool | None = None  # kind fmu: override the output timing (see cosim.unit)
@@ -161,7 +159,7 @@ class Scenario:
     compare: CompareConfig | None = None  # run variants and compare them (cosim.compare)
 
     def check(self, path: str, problems: Problems, clean: bool) -> None:
-        """Names that become files and folders; periods within the scenario's span."""
+        """Names that become files and folders."""
         if self.name:
             message = name_problem(self.name)
             if message:
@@ -172,17 +170,3 @@ class Scenario:
                 message = name_problem(key, pattern)
                 if message:
                     problems.add(f"{section}.{key}", message)
-        if any(p.path.startswith("time") for p in problems):
-            return  # the span is unknown
-        span = self.time.stop - self.time.start
-        if span <= 0:
-            return  # reported with the wiring (time.stop must be after time.start)
-        periods = [("time.step", self.time.step), ("record.period", self.record.period)]
-        periods += [(f"units.{n}.period", u.period) for n, u in self.units.items() if u]
-        for where, period in periods:
-            if period is not None and period > span:
-                problems.add(
-                    where,
-                    f"a period of {format_ns(period)} is longer than the scenario's span "
-                    f"(stop - start = {format_ns(span)})",
-                )

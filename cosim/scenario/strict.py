@@ -21,6 +21,7 @@ import math
 import types
 import typing
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from cosim.errors import Problem
@@ -86,8 +87,6 @@ class Problems(list):
         super().__init__()
         self.file = file
         self.origin = origin
-        from pathlib import Path
-
         self.paths = paths or PathPolicy.for_scenario(Path(file))
         self.broken_units: set[str] = set()  # reported once; references to them stay quiet
 
@@ -98,6 +97,15 @@ class Problems(list):
     def file_of(self, path: str) -> str:
         """The file that set the key `path` (its folder is the base of relative paths)."""
         return self.origin(path) if self.origin else self.file
+
+    def read_path(self, given: object, key: str) -> Path | None:
+        """A file the scenario reads at key path `key`: resolved against the folder of the file
+        that set the key, inside `paths`; None with a problem at `key` if refused."""
+        try:
+            return self.paths.resolve(given, Path(self.file_of(key)).parent)
+        except InputFileError as e:
+            self.add(key, str(e))
+            return None
 
     def trial(self) -> Problems:
         """An empty list with the same file, origins and path policy (to try a conversion)."""
@@ -320,14 +328,8 @@ def _value(data: Any, path: str, problems: Problems) -> tuple[float, ...] | None
 
 def _input_path(data: Any, path: str, problems: Problems) -> str | None:
     """A path the scenario reads: resolved against the folder of the file that wrote it."""
-    from pathlib import Path
-
-    base = Path(problems.file_of(path)).parent
-    try:
-        return str(problems.paths.resolve(data, base))
-    except InputFileError as e:
-        problems.add(path, str(e))
-        return None
+    resolved = problems.read_path(data, path)
+    return None if resolved is None else str(resolved)
 
 
 def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
@@ -353,3 +355,8 @@ def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
     if callable(check):
         check(path, problems, clean=len(problems) == before)
     return obj
+
+
+def describe_type(tp: Any) -> str:
+    """What a value of schema type `tp` must be, as the problems say it ('an integer')."""
+    return _describe(tp)
