@@ -14,9 +14,10 @@ from typing import Any
 import yaml
 
 from cosim.errors import Problem, ScenarioError
-from cosim.scenario.files import MAX_SCENARIO_BYTES, InputFileError, PathPolicy, read_text, shown
+from cosim.scenario.files import PathPolicy
 from cosim.scenario.schema import Scenario, safe_stem
 from cosim.scenario.strict import Problems, convert
+from cosim.units.reading import MAX_SCENARIO_BYTES, InputFileError, read_text, shown
 
 MAX_DEPTH = 32  # nesting of mappings and lists, aliases expanded (the shipped files use 6)
 MAX_NODES = 200_000  # values after expanding aliases ("billion laughs" stops here)

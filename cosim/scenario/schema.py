@@ -19,10 +19,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal, NewType
-
-if TYPE_CHECKING:
-    from cosim.scenario.strict import Problems
+from typing import Any, Literal, NewType
 
 Duration = NewType("Duration", int)  # nanoseconds; YAML: 0.5 (s) or "34.483 ms"
 Value = NewType("Value", tuple)  # a number or a list of numbers -> tuple[float, ...]
@@ -38,7 +35,7 @@ def name_problem(name: object, pattern: re.Pattern = SAFE_NAME) -> str | None:
     """Why `name` is not a usable name (None if it is)."""
     if isinstance(name, str) and pattern.fullmatch(name):
         return None
-    from cosim.scenario.files import shown
+    from cosim.units.reading import shown
 
     text = shown(name) if isinstance(name, str) else repr(name)
     if pattern is UNIT_NAME:
@@ -75,15 +72,15 @@ class UnitConfig:
     inputs: dict[str, Value] = field(default_factory=dict)  # held values of unconnected inputs
     feedthrough: bool | None = None  # kind fmu: override the output timing (see cosim.unit)
 
-    def check(self, path: str, problems: Problems, clean: bool) -> None:
-        """Options that name a file (`file`, `*_path`, ...) are read paths: resolved, confined."""
-        from cosim.scenario.strict import convert
+    def check(self, path: str, problems: Any, clean: bool) -> None:
+        """Options that name a file (`file`, `*_path`, ...) are read paths: resolved, confined.
 
+        `problems` is a cosim.scenario.strict.Problems (not imported: strict imports us)."""
         for key, value in list(self.options.items()):
             if isinstance(key, str) and PATH_OPTION.fullmatch(key) and isinstance(value, str):
-                resolved = convert(InputPath, value, f"{path}.options.{key}", problems)
+                resolved = problems.read_path(value, f"{path}.options.{key}")
                 if resolved is not None:
-                    self.options[key] = resolved
+                    self.options[key] = str(resolved)
 
 
 @dataclass
@@ -137,7 +134,7 @@ class CompareConfig:
     tables: list[str] = field(default_factory=list)  # metric names tabulated across variants
     plots: list[str] = field(default_factory=list)  # plot names overlaid across variants
 
-    def check(self, path: str, problems: Problems, clean: bool) -> None:
+    def check(self, path: str, problems: Any, clean: bool) -> None:
         for name in self.variants:
             message = name_problem(name)
             if message:
@@ -157,8 +154,13 @@ class Scenario:
     metrics: dict[str, MetricConfig] = field(default_factory=dict)
     plots: dict[str, PlotConfig] = field(default_factory=dict)
     compare: CompareConfig | None = None  # run variants and compare them (cosim.compare)
+    partitions: dict[str, list[str]] = field(default_factory=dict)  # computer -> its units
+    link: dict[str, Any] | None = None  # how partitions reach each other (checked in
+    # cosim.scenario.partitions, with key paths)
+    events: dict[str, Any] = field(default_factory=dict)  # name -> condition or time
+    # (checked in cosim.scenario.events)
 
-    def check(self, path: str, problems: Problems, clean: bool) -> None:
+    def check(self, path: str, problems: Any, clean: bool) -> None:
         """Names that become files and folders."""
         if self.name:
             message = name_problem(self.name)

@@ -25,9 +25,10 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from cosim.errors import Problem
-from cosim.scenario.files import InputFileError, PathPolicy, shown
+from cosim.scenario.files import PathPolicy
 from cosim.scenario.schema import Duration, InputPath, Value
 from cosim.time import NS_PER_S, DurationRangeError, format_ns, parse_duration
+from cosim.units.reading import InputFileError, shown
 
 MAX_DURATION_NS = 1_000_000 * NS_PER_S  # 1e6 s (11.6 days): any duration in a scenario
 INT64 = 2**63
