@@ -54,7 +54,7 @@ def plan_variants(plan: Plan) -> dict[str, Plan]:
     plans: dict[str, Plan] = {}
     for name, overrides in cfg.variants.items():
         where = f"compare.variants.{name}"
-        problems = Problems(file)
+        problems = Problems(file, paths=plan.paths)
         if not isinstance(overrides, dict):
             found.append(Problem(file, where, "expected a mapping of overrides"))
             continue

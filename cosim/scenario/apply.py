@@ -17,6 +17,7 @@ import numpy as np
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
 from cosim.errors import ScenarioError
 from cosim.scenario.events import add_events, event_signals
+from cosim.scenario.files import PathPolicy
 from cosim.scenario.loader import load_scenario
 from cosim.scenario.partitions import check_partitions, crossing_loops, owners
 from cosim.scenario.preflight import build_unit
@@ -37,6 +38,7 @@ class Plan:
     record: list[tuple[str, str]] = field(default_factory=list)
     record_period_ns: int = 0
     variants: dict[str, Plan] = field(default_factory=dict)  # compare: name -> plan
+    paths: PathPolicy | None = None  # where its files may be (variants are held to it too)
 
 
 def plan_scenario(path: str | Path, allow_paths: Sequence[str | Path] = ()) -> Plan:
@@ -74,7 +76,7 @@ def wire(scenario: Scenario, data: dict, path: Path, problems: Problems) -> Plan
         across = crossing_loops(system, e.loop, owners(scenario))
         problems.add("partitions" if across else "connections", across or str(e))
     check_partitions(scenario, system, path.parent, problems)
-    plan = Plan(scenario, path, data, system)
+    plan = Plan(scenario, path, data, system, paths=problems.paths)
     plan.record_period_ns = scenario.record.period or scenario.time.step
     plan.record = _record_signals(scenario, system, problems)
     plan.record += event_signals(system, plan.record)

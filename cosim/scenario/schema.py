@@ -3,8 +3,8 @@
 Loading is strict (cosim.scenario.strict): unknown keys, wrong types and bad durations are
 errors naming the file and the key path. Types used here that the loader understands:
 str, int, float, bool, Duration (number = seconds, or '1 ms'), Value (number or list of
-numbers), InputPath (a file the scenario reads), list[...], dict[str, ...], Optional, Literal,
-Annotated ranges (strict.Range) and nested dataclasses. A dataclass's `check(path, problems,
+numbers), InputPath (a file the scenario reads), list[...], dict[str, ...], Optional, Literal
+and nested dataclasses. A dataclass's `check(path, problems,
 clean)` holds the rules that span fields; a new section (dataclass + field on Scenario) needs
 nothing else.
 

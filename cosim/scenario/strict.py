@@ -8,10 +8,10 @@ The primitives refuse what would otherwise pass silently or crash later: non-fin
 durations beyond `MAX_DURATION_NS` or below the 1 ns resolution, fullwidth or other non-ASCII
 digits, integers beyond int64. Messages quote at most a short prefix of a bad value.
 
-Ranges for schema fields: annotate the type, e.g. `Annotated[int, Range(1, 1000)]` or the
-aliases below (`PositiveInt`, `PositiveFloat`, `PositiveDuration`, ...); the converter checks
-them and names the bound. A dataclass may define `check(self, path, problems, clean)` for rules
-that span fields; it runs after its fields converted (`clean`: without a problem).
+Ranges of options are `Annotated[int, cosim.kind.Bound(ge=1)]` (cosim.scenario.options); the
+primitives here (`duration`, `finite_number`) are what every number passes first. A dataclass
+may define `check(self, path, problems, clean)` for rules that span fields; it runs after its
+fields converted (`clean`: without a problem).
 """
 
 from __future__ import annotations
@@ -20,9 +20,8 @@ import dataclasses
 import math
 import types
 import typing
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union, get_args, get_origin, get_type_hints
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from cosim.errors import Problem
 from cosim.scenario.files import PathPolicy
@@ -34,44 +33,6 @@ MAX_DURATION_NS = 1_000_000 * NS_PER_S  # 1e6 s (11.6 days): any duration in a s
 INT64 = 2**63
 
 _HINTS: dict[type, dict[str, Any]] = {}
-
-
-@dataclass(frozen=True)
-class Range:
-    """Bounds of a number or duration: lo <= x <= hi (`open_lo`: lo < x). None = unbounded."""
-
-    lo: float | None = None
-    hi: float | None = None
-    open_lo: bool = False
-
-    def problem(self, x: float) -> str | None:
-        """Why `x` is out of range, or None."""
-        lo_bad = self.lo is not None and (x <= self.lo if self.open_lo else x < self.lo)
-        if lo_bad or (self.hi is not None and x > self.hi):
-            return f"expected {self.describe()}, got {x!r}"
-        return None
-
-    def describe(self) -> str:
-        lo = None if self.lo is None else ("> " if self.open_lo else ">= ") + f"{self.lo:g}"
-        hi = None if self.hi is None else f"<= {self.hi:g}"
-        return "a value " + " and ".join(b for b in (lo, hi) if b)
-
-
-PositiveInt = Annotated[int, Range(1, None)]  # >= 1, e.g. substeps, harmonics
-NonNegativeInt = Annotated[int, Range(0, None)]
-PositiveFloat = Annotated[float, Range(0.0, None, open_lo=True)]  # > 0, e.g. a tolerance
-NonNegativeFloat = Annotated[float, Range(0.0, None)]
-PositiveDuration = Annotated[Duration, Range(0, None, open_lo=True)]  # > 0, e.g. a period
-
-
-def bounded_int(lo: int, hi: int) -> Any:
-    """An integer field type with lo <= x <= hi (e.g. `substeps: bounded_int(1, 1000) = 1`)."""
-    return Annotated[int, Range(lo, hi)]
-
-
-def bounded_float(lo: float | None, hi: float | None, open_lo: bool = False) -> Any:
-    """A finite float field type within [lo, hi] (or (lo, hi] with open_lo)."""
-    return Annotated[float, Range(lo, hi, open_lo)]
 
 
 class Problems(list):
@@ -115,7 +76,7 @@ class Problems(list):
 
 def _hints(cls: type) -> dict[str, Any]:
     if cls not in _HINTS:
-        _HINTS[cls] = get_type_hints(cls, include_extras=True)
+        _HINTS[cls] = get_type_hints(cls)
     return _HINTS[cls]
 
 
@@ -143,10 +104,6 @@ def _describe(tp: Any) -> str:
     if tp is InputPath:
         return "a file path"
     origin = get_origin(tp)
-    if origin is Annotated:
-        base, *meta = get_args(tp)
-        ranges = [m.describe() for m in meta if isinstance(m, Range)]
-        return _describe(base) + (f" ({ranges[0]})" if ranges else "")
     if origin in (Union, types.UnionType):
         return " or ".join(_describe(a) for a in get_args(tp) if a is not type(None))
     if origin is Literal:
@@ -231,8 +188,6 @@ def convert(tp: Any, data: Any, path: str, problems: Problems) -> Any:
     if tp is InputPath:
         return _input_path(data, path, problems)
     origin = get_origin(tp)
-    if origin is Annotated:
-        return _annotated(tp, data, path, problems)
     if origin in (Union, types.UnionType):
         return _union(tp, data, path, problems)
     if origin is Literal:
@@ -254,21 +209,6 @@ def convert(tp: Any, data: Any, path: str, problems: Problems) -> Any:
     if dataclasses.is_dataclass(tp):
         return _dataclass(tp, data, path, problems)
     return _scalar(tp, data, path, problems)
-
-
-def _annotated(tp: Any, data: Any, path: str, problems: Problems) -> Any:
-    base, *meta = get_args(tp)
-    before = len(problems)
-    value = convert(base, data, path, problems)
-    if value is None or len(problems) > before:
-        return value
-    for m in meta:
-        if isinstance(m, Range):
-            message = m.problem(value)
-            if message:
-                problems.add(path, message)
-                return None
-    return value
 
 
 def _scalar(tp: Any, data: Any, path: str, problems: Problems) -> Any:
