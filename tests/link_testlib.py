@@ -77,7 +77,18 @@ def run_split(scenario: Path, folder: Path, parts: list[str], *args: str, timeou
     try:
         for part in parts:
             procs.append(
-                cosim("run", str(scenario), "--part", part, "-o", str(folder), "-q", *args)
+                cosim(
+                    "run",
+                    str(scenario),
+                    "--part",
+                    part,
+                    "-o",
+                    str(folder),
+                    "-q",
+                    "--allow-path",
+                    str(ROOT / "scenarios"),
+                    *args,
+                )  # on_port extends them
             )
         outs = finish(procs, timeout)
     finally:

@@ -288,9 +288,10 @@ def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
             near = ", ".join(sorted(fields))
             problems.add(_join(path, key), f"unknown key {_got(key)}; expected one of: {near}")
             continue
+        found = len(problems)
         converted = convert(hints[key], value, _join(path, key), problems)
-        if converted is not None or value is None:
-            kwargs[key] = converted
+        if len(problems) == found and (converted is not None or value is None):
+            kwargs[key] = converted  # a refused value keeps the default, never a stray None
     obj = cls(**kwargs)
     check = getattr(obj, "check", None)
     if callable(check):
