@@ -290,8 +290,8 @@ def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
             continue
         found = len(problems)
         converted = convert(hints[key], value, _join(path, key), problems)
-        if len(problems) == found and (converted is not None or value is None):
-            kwargs[key] = converted  # a refused value keeps the default, never a stray None
+        if converted is not None or (value is None and len(problems) == found):
+            kwargs[key] = converted  # a refused null keeps the default, never a stray None
     obj = cls(**kwargs)
     check = getattr(obj, "check", None)
     if callable(check):
