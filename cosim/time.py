@@ -6,6 +6,7 @@ without rounding drift, and two processes agree bit for bit on every instant.
 
 from __future__ import annotations
 
+import math
 import re
 
 NS_PER_S = 1_000_000_000
@@ -19,12 +20,13 @@ _UNIT_NS = {
     "min": 60 * NS_PER_S,
     "h": 3600 * NS_PER_S,
 }
-# ASCII digits only (`\d` would take '１' for 1), at most 30 of them, a short exponent
 _DURATION = re.compile(
-    r"^[ ]*([+-]?(?:[0-9]{1,30}\.?[0-9]{0,30}|\.[0-9]{1,30})(?:[eE][+-]?[0-9]{1,4})?)"
-    r"[ ]*([a-zµ]{0,8})[ ]*$"
+    r"^[ \t]*([+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)[ \t]*([a-zµ]*)[ \t]*$"
 )
-MAX_NS = 2**63 - 1  # int64 nanoseconds: about 292 years
+MAX_NS = 2**63 - 1  # int64 nanoseconds, as libcosim: about 292 years
+
+
+_TOO_LARGE = f"is too large (at most {MAX_NS // NS_PER_S} s)"
 
 
 class DurationRangeError(ValueError):
@@ -32,16 +34,8 @@ class DurationRangeError(ValueError):
 
 
 def to_ns(seconds: float) -> int:
-    """Seconds (float) -> nanoseconds (int), rounded to the nearest nanosecond.
-
-    ValueError if not finite or outside int64 nanoseconds (never OverflowError)."""
-    try:
-        ns = float(seconds) * NS_PER_S
-    except OverflowError:  # an int beyond float range
-        ns = float("inf")
-    if not abs(ns) <= MAX_NS:  # also catches NaN
-        raise DurationRangeError(f"duration {seconds!r} s is not finite or beyond int64 ns")
-    return int(round(ns))
+    """Seconds (float) -> nanoseconds (int), rounded to the nearest nanosecond."""
+    return int(round(seconds * NS_PER_S))
 
 
 def to_s(ns: int) -> float:
@@ -52,12 +46,26 @@ def to_s(ns: int) -> float:
 def parse_duration(value: object) -> int:
     """Parse a duration: a number (seconds) or a string with a unit ('1 ms', '34.483 ms').
 
-    Returns nanoseconds. Raises ValueError naming what was expected (also for inf, NaN and
-    values beyond int64 nanoseconds, so callers need catch nothing else).
+    Returns nanoseconds. Raises ValueError naming what was expected (also for values that are
+    not finite or do not fit int64 nanoseconds). Digits are ASCII only.
     """
+    return _bounded(_parse(value), value)
+
+
+def _bounded(ns: int, value: object) -> int:
+    if abs(ns) > MAX_NS:
+        raise DurationRangeError(f"duration {value!r} {_TOO_LARGE}")
+    return ns
+
+
+def _parse(value: object) -> int:
     if isinstance(value, bool):
         raise ValueError(f"expected a duration such as '1 ms' or 0.5 (seconds), got {value!r}")
     if isinstance(value, int | float):
+        if not math.isfinite(value):
+            raise DurationRangeError(f"expected a finite duration, got {value!r}")
+        if abs(value) > MAX_NS / NS_PER_S:
+            raise DurationRangeError(f"duration {value!r} {_TOO_LARGE}")
         return to_ns(float(value))
     if isinstance(value, str):
         m = _DURATION.match(value)
@@ -76,10 +84,13 @@ def parse_duration(value: object) -> int:
 def _exact_ns(number: str, scale: int) -> int:
     from decimal import Decimal
 
-    ns = (Decimal(number) * scale).to_integral_value()
-    if abs(ns) > MAX_NS:
-        raise DurationRangeError(f"duration {number} x {scale} ns is beyond int64 nanoseconds")
-    return int(ns)
+    try:
+        value = Decimal(number) * scale
+    except ArithmeticError:  # decimal.Overflow for an exponent such as 1e9999999
+        raise DurationRangeError(f"duration {number[:40]!r} is too large") from None
+    if not value.is_finite() or abs(value) > MAX_NS:
+        raise DurationRangeError(f"duration {number!r} {_TOO_LARGE}")
+    return int(value.to_integral_value())
 
 
 def format_ns(ns: int) -> str:

@@ -32,6 +32,7 @@ import numpy as np
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from cosim.portnames import split_name
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from cosim.units import fmu_archive
@@ -40,7 +41,6 @@ from cosim.units.fmu_archive import FmuFileError
 
 __all__ = ["FmuUnit", "FmuState", "FmiCallError", "FmuFileError"]
 
-_STRUCTURED = re.compile(r"^(?P<base>[^\[\]]+)\[(?P<idx>\d+(?:\s*,\s*\d+)*)\]$")
 _REAL_TYPES = {"Real", "Float64"}
 
 
@@ -66,8 +66,7 @@ def map_ports(variables, causality: str) -> list[_PortMap]:
     for v in variables:
         if v.causality != causality or v.type not in _REAL_TYPES:
             continue
-        m = _STRUCTURED.match(v.name)
-        base, idx = (m["base"], tuple(int(i) for i in m["idx"].split(","))) if m else (v.name, ())
+        base, idx = split_name(v.name)
         groups.setdefault(base, []).append((idx, v))
     out = []
     for base, members in groups.items():
