@@ -19,7 +19,7 @@ demo: setup
 	$(BIN)/cosim run scenarios/serial_smc.yaml
 
 test: setup
-	$(BIN)/ruff check afp_cell cosim controllers plant_exudyn fmus tests bench
+	$(BIN)/ruff check afp_cell cosim controllers plant_exudyn fmus planning tests bench
 	$(BIN)/lint-imports --no-cache
 	$(BIN)/mypy
 	$(BIN)/python -m pytest; rc=$$?; \
