@@ -13,7 +13,7 @@ from typing import Annotated
 
 from cosim.kind import Bound, KindError, UnitKind, UnitRequest, option
 from cosim.unit import Unit
-from cosim.units.fmu import FmuUnit
+from cosim.units.fmu import FmuFileError, FmuUnit
 from cosim.units.signals import Constant, FourierSeries, Sinusoid, Table
 
 Size = Annotated[int, Bound(ge=1)]
@@ -39,7 +39,10 @@ def _fmu(req: UnitRequest) -> Unit:
         raise KindError("path", f"FMU file not found: {given} (looked at {path})")
     feedthrough = req.keys.get("feedthrough")
     ft = True if feedthrough is None else bool(feedthrough)
-    return FmuUnit(req.name, path, feedthrough=ft, logging_on=req.options.logging_on)
+    try:
+        return FmuUnit(req.name, path, feedthrough=ft, logging_on=req.options.logging_on)
+    except FmuFileError as e:  # a broken archive, modelDescription or binary: the path's fault
+        raise KindError("path", str(e)) from e
 
 
 @dataclass(frozen=True)
