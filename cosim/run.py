@@ -159,6 +159,7 @@ def run_plan(
                     analysis.run_partial(csv, rf.path)
             finally:
                 manifest["fmus"] = _fmu_hashes(plan)
+                manifest["events"] = _events(plan)
                 if pacer is not None:
                     manifest["realtime"] = {"factor": realtime, **pacer.stats.as_dict()}
                     result.overruns = pacer.stats.as_dict()
@@ -171,6 +172,16 @@ def run_plan(
             raise RunStopped(manifest["status"], fired.get("signal", "SIGINT")) from None
         raise error
     return result
+
+
+def _events(plan: Plan) -> dict:
+    """Events (cosim.scenario.events) -> the simulation time they were raised at, s (or None)."""
+    out = {}
+    for name, e in plan.system.units.items():
+        if e.description.kind == "event":
+            ns = getattr(e.unit, "raised_ns", None)
+            out[name] = None if ns is None else to_s(ns)
+    return out
 
 
 def _timings(result: RunResult, execution: Execution, recorder: CsvRecorder, t0: float) -> dict:

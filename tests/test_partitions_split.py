@@ -79,6 +79,10 @@ def test_multirate_split_is_byte_identical_and_events_cross_at_their_instant(tmp
     manifest = json.loads((tmp_path / "split" / "manifest.json").read_text())
     assert manifest["status"] == "completed"
     assert manifest["events"]["rise"] == t_k
+    one = json.loads((tmp_path / "one" / "manifest.json").read_text())
+    assert one["events"] == manifest["events"] and one["events"]["rise"] == t_k
+    left = json.loads((tmp_path / "split" / "left" / "manifest.json").read_text())
+    assert left["events"] == {"rise": t_k}  # each partition names the events it raised
     for part in ("left", "right"):
         m = json.loads((tmp_path / "split" / part / "manifest.json").read_text())
         assert m["status"] == "completed" and m["link"]["messages_sent"] > 0
