@@ -326,7 +326,8 @@ class ParallelRobotOptions:
     input_mode: Literal["position", "torque"] = option(
         "position", "position: theta_d through the built-in PID (eq. 5.48); torque: tau"
     )
-    substeps: Annotated[int, Bound(ge=1)] = option(1, "integrator steps per unit step")
+    # at most 10 000: more would make one unit step run for minutes (a hang, not a setting)
+    substeps: Annotated[int, Bound(ge=1, le=10_000)] = option(1, "integrator steps per unit step")
     solver: Annotated[str, OneOf(("Newmark", *SOLVERS))] = option("Newmark", "Exudyn integrator")
     layout: Annotated[str, OneOf(LAYOUTS)] = option(DEFAULT_LAYOUT, "Exudyn model layout")
     newton_tolerance: Annotated[float, Bound(gt=0.0)] = option(

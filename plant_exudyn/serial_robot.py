@@ -347,7 +347,8 @@ class SerialRobotOptions:
     """Structural options of kind serial_robot (the physical ones are parameters)."""
 
     solver: Annotated[str, OneOf(SOLVERS)] = option("RK44", "Exudyn integrator")
-    substeps: Annotated[int, Bound(ge=1)] = option(1, "integrator steps per unit step")
+    # at most 10 000: more would make one unit step run for minutes (a hang, not a setting)
+    substeps: Annotated[int, Bound(ge=1, le=10_000)] = option(1, "integrator steps per unit step")
 
 
 KIND = UnitKind(

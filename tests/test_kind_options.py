@@ -20,7 +20,7 @@ HEADER = "time: {stop: 10 ms, step: 1 ms}\nunits:\n"
 CORPUS = [
     # serial_robot
     ("{kind: serial_robot, options: {substeps: '2'}}", "options.substeps", "an integer >= 1"),
-    ("{kind: serial_robot, options: {substeps: 0}}", "options.substeps", ">= 1, got 0"),
+    ("{kind: serial_robot, options: {substeps: 0}}", "options.substeps", "<= 10000, got 0"),
     ("{kind: serial_robot, options: {substeps: 1.5}}", "options.substeps", "an integer"),
     ("{kind: serial_robot, options: {solver: RK45}}", "options.solver", "one of 'RK44'"),
     ("{kind: serial_robot, options: {solvr: RK44}}", "options.solvr", "unknown option"),
@@ -160,7 +160,7 @@ def test_every_problem_of_a_unit_is_reported_at_once(tmp_path, capsys):
     assert main(["validate", str(write(tmp_path, body))]) == 1
     err = capsys.readouterr().err
     assert "6 problem(s)" in err
-    assert "units.u.options.substeps: expected an integer >= 1, got '2'" in err
+    assert "units.u.options.substeps: expected an integer >= 1 and <= 10000, got '2'" in err
     for key in ("fmi", "path", "controller", "build", "options.solvr"):
         assert f"units.u.{key}: " in err
 
@@ -184,7 +184,7 @@ def test_describe_prints_the_schema_that_validate_checks(capsys):
         for option, text, default, _ in option_rows(KINDS[name].options):
             assert f"  {option} " in out and f"{text}; default {default}" in flat, option
     rows = {row[0]: row for row in option_rows(KINDS["serial_robot"].options)}
-    assert rows["substeps"][1:3] == ("an integer >= 1", "1")
+    assert rows["substeps"][1:3] == ("an integer >= 1 and <= 10000", "1")
     table = [row[0] for row in option_rows(KINDS["table"].options)]
     assert table == ["file", "columns", "start_input"]
 

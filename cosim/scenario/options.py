@@ -3,10 +3,11 @@
 The schema is a dataclass (cosim.kind): fields may nest dataclasses, fixed or variable tuples,
 lists, Optional and Literal, and carry `Bound`/`Length` constraints through `Annotated`.
 Conversion collects every problem with its full key path
-(`units.robot.options.substeps: expected an integer >= 1, got '2'`), rejects keys the kind does
-not have, and turns a dataclass's own validation error (`__post_init__`) into a problem at its
-path. Leaves are converted by the scenario's strict converter (cosim.scenario.strict), so a
-number, a duration or a list reads the same in options as anywhere else.
+(`units.robot.options.substeps: expected an integer >= 1 and <= 10000, got '2'`), rejects
+keys the kind does not have, and turns a dataclass's own validation error (`__post_init__`)
+into a problem at its path. Leaves are converted by the scenario's strict converter
+(cosim.scenario.strict), so a number, a duration or a list reads the same in options as
+anywhere else.
 
 `describe_options` prints the same schema for `cosim describe KIND`.
 """
