@@ -186,7 +186,7 @@ def bad(tmp_path: Path, network: str) -> list:
         f"units:\n  smc:\n    controller: drnn_asmc\n    build:\n      network: {network}\n"
     )
     with pytest.raises(ScenarioError) as err:
-        plan_scenario(path)
+        plan_scenario(path, allow_paths=[SCENARIOS])
     return [(p.path, p.message) for p in err.value.problems]
 
 
