@@ -5,6 +5,7 @@ Multi-rate topology (signal units, fast), crossings both ways, one delayed, even
     left                                          right
     sine  (sinusoid, 1 ms)  -- rise: sine.y >= 0.5 (29 Hz event) --> tab.start (2 ms table)
     sine.y --------------------------------------------------------> late: tab.y + sine.y >= 1
+    rise.raised ---------------------------------------------------> seen (29 Hz event)
     tab2.start (5 ms table) <--(delay)-- fall: tab.y[0] >= 0.5 (10 ms event)
 """
 
@@ -37,12 +38,13 @@ events:
   rise: {{when: "sine.y >= 0.5", period: {P29} ns}}
   fall: {{when: "tab.y[0] >= 0.5", period: 10 ms}}
   late: {{when: "tab.y[1] + sine.y >= 1.2", period: 3 ms, at: 0.1 s}}
+  seen: {{when: "rise.raised >= 0.5", period: {P29} ns}}
 connections:
   - rise.raised -> tab.start
   - {{src: fall.raised, dst: tab2.start, delay: true}}
 partitions:
   left: [sine, rise, tab2]
-  right: [tab, fall, late]
+  right: [tab, fall, late, seen]
 record: {{period: 1 ms}}
 """
     path = tmp / "multirate.yaml"
@@ -71,6 +73,7 @@ def test_multirate_split_is_byte_identical_and_events_cross_at_their_instant(tmp
     raised = rec.signal("rise.raised")[:, 0]
     first = rec.time[np.argmax(raised > 0.5)]
     assert rec.signal("rise.at")[-1, 0] == t_k  # raised at the 29 Hz instant itself
+    assert rec.signal("seen.at")[-1, 0] == t_k  # and read on the other side at that instant
     assert first == pytest.approx(math.ceil(t_k * 1000) / 1000, abs=1e-12)  # next 1 ms row
     # The 2 ms table on the other side started at the first of its instants >= t_k.
     start = math.ceil(t_k / 0.002) * 0.002

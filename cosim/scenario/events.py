@@ -191,6 +191,7 @@ def add_events(system: SystemStructure, s: Scenario, problems: Problems) -> None
             name, cond, cfg.at, {ref: sizes[ref] for ref in (cond.signals if cond else [])}
         )
         system.add(unit, period)
+        sizes.update({(name, "raised"): 1, (name, "at"): 1})  # later events may read this one
         for src, port in cond.signals if cond else []:
             system.connections.append(Connection(src, port, name, input_name(src, port)))
 
