@@ -20,9 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from afp_cell.rss_kinematics import inverse_kinematics
-from planning.errors import PlanningError
 from planning.fiber_paths import FiberPath, fiber_path
-from planning.leader_follower import CellLayout, path_frame, platform_pose
+from planning.leader_follower import CellLayout, offset_turn, path_frame, platform_pose
 from planning.limits import JointLimits
 from planning.serial_kinematics import roller_kinematics
 
@@ -39,18 +38,6 @@ class Baseline:
     cranks: np.ndarray
     t_trigger: float | None  # s, None if joint 5 never reached the trigger
     path: FiberPath
-
-
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
-
-
-def _turn(pivot: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, :3] = _rotation(axis, angle)
-    t[:3, 3] = pivot - t[:3, :3] @ pivot
-    return t
 
 
 def baseline(
@@ -82,7 +69,7 @@ def baseline(
         mandrels.append(t_m)
         if turn is None and abs(q_prev[4]) >= trigger:
             t_trig = tk
-            turn = _offset_motion(kin, t_m0, path, q_prev, offset, limits)
+            turn = offset_turn(t_m0, path, q_prev, offset, limits)
     end = max(path.s[-1] / speed, t_trig + offset_time if t_trig is not None else 0.0)
     keep = t <= end + 1e-9  # the path's end or the offset's, whichever is later
     t, sigma, qs, mandrels = t[keep], sigma[keep], qs[: keep.sum()], mandrels[: keep.sum()]
@@ -90,25 +77,3 @@ def baseline(
     platform = np.array([platform_pose(layout, inv_base @ m) for m in mandrels])
     cranks = np.array([inverse_kinematics(layout.geometry, x) for x in platform])
     return Baseline(t, np.array(qs), sigma, np.array(mandrels), platform, cranks, t_trig, path)
-
-
-def _offset_motion(kin, t_m0, path: FiberPath, q, offset: float, limits: JointLimits):
-    """blend (0..1) -> world transform applied to the mandrel: a turn about the roller's y axis
-    through the contact point, signed to lower |q5| at the path's end."""
-    roller = kin.forward(q)
-    pivot = roller[:3, 3] + path.stand_off * roller[:3, 2]
-    axis = roller[:3, 1]
-    end = path_frame(path, path.s[-1])
-    best = None
-    for sign in (1.0, -1.0):
-        try:
-            target = _turn(pivot, axis, sign * offset) @ t_m0 @ end
-            q5 = abs(kin.inverse(target, q, limits.q_min, limits.q_max)[4])
-        except PlanningError:
-            continue
-        if best is None or q5 < best[1]:
-            best = (sign, q5)
-    if best is None:
-        raise PlanningError("no offset motion lets the roller reach the end of the path")
-    sign = best[0]
-    return lambda blend: _turn(pivot, axis, sign * offset * blend)

@@ -26,7 +26,7 @@ class RobotModel:
     def __init__(self, params: M20iAParameters | None = None, friction: bool = True):
         self.params = params or M20iAParameters()
         self.friction = friction
-        dyn = _dynamics(self.params)
+        dyn = serial_dynamics(self.params)
         q, qd, qdd, jerk = (ca.SX.sym(n, 6) for n in ("q", "qd", "qdd", "jerk"))
         tau = dyn.rnea(q, qd, qdd, True)
         if friction:
@@ -54,7 +54,8 @@ class RobotModel:
 
 
 @lru_cache(maxsize=8)
-def _dynamics(params: M20iAParameters) -> SerialDynamics:
+def serial_dynamics(params: M20iAParameters) -> SerialDynamics:
+    """Shared CasADi RNEA model per parameter set."""
     return SerialDynamics(params)
 
 

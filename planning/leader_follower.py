@@ -29,6 +29,7 @@ from afp_cell.mandrel import YMandrel
 from afp_cell.poses import matrix_to_euler_zyx, pose_to_transform, rot_z
 from afp_cell.rss_geometry import RSSGeometry
 from afp_cell.rss_kinematics import inverse_kinematics, stage_transform
+from planning.errors import PlanningError
 from planning.fiber_paths import FiberPath, fiber_path
 from planning.joint_planner import JointPlanner, PlanResult
 from planning.limits import JointLimits
@@ -75,16 +76,56 @@ def path_frame(path: FiberPath, sigma: float) -> np.ndarray:
     return t
 
 
-def end_configurations(layout: CellLayout, path: FiberPath, limits: JointLimits, guess=None):
-    """q0, qf: the roller normal at d over A and B with the mandrel at home (inverse kinematics)."""
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def _turn(pivot: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    t = np.eye(4)
+    t[:3, :3] = _rotation(axis, angle)
+    t[:3, 3] = pivot - t[:3, :3] @ pivot
+    return t
+
+
+def offset_turn(t_m0: np.ndarray, path: FiberPath, q, angle: float, limits: JointLimits):
+    """blend (0..1) -> world transform turning the mandrel by blend * angle about the roller's y
+    axis through its contact point at joints q; the sign is the one that lowers |q5| with the
+    roller at the path's end B. The wrist pitch (joint 5) answers this turn most directly."""
+    kin = roller_kinematics(None)
+    roller = kin.forward(q)
+    pivot = roller[:3, 3] + path.stand_off * roller[:3, 2]
+    axis = roller[:3, 1]
+    end = path_frame(path, path.s[-1])
+    best = None
+    for sign in (1.0, -1.0):
+        try:
+            target = _turn(pivot, axis, sign * angle) @ t_m0 @ end
+            q5 = abs(kin.inverse(target, q, limits.q_min, limits.q_max)[4])
+        except PlanningError:
+            continue
+        if best is None or q5 < best[1]:
+            best = (sign, q5)
+    if best is None:
+        raise PlanningError("no turn of the mandrel lets the roller reach the end of the path")
+    sign = best[0]
+    return lambda blend: _turn(pivot, axis, sign * angle * blend)
+
+
+def end_configurations(
+    layout: CellLayout, path: FiberPath, limits: JointLimits, end_turn: float = 0.0
+):
+    """q0, qf: the roller normal at d over A with the mandrel at home, and over B with the mandrel
+    turned by `end_turn` about B (`offset_turn`; 0 = at home), by inverse kinematics."""
     kin = roller_kinematics(None)
     t_m = layout.mandrel_transform(layout.geometry.home_pose(), layout.stage_angle)
-    q = np.zeros(6) if guess is None else np.asarray(guess, float)
-    out = []
-    for sigma in (0.0, path.s[-1]):
-        q = kin.inverse(t_m @ path_frame(path, sigma), q, limits.q_min, limits.q_max)
-        out.append(q)
-    return out[0], out[1]
+    q0 = kin.inverse(t_m @ path_frame(path, 0.0), np.zeros(6), limits.q_min, limits.q_max)
+    end = path_frame(path, path.s[-1])
+    qf = kin.inverse(t_m @ end, q0, limits.q_min, limits.q_max)
+    if end_turn:
+        turn = offset_turn(t_m, path, qf, end_turn, limits)
+        qf = kin.inverse(turn(1.0) @ t_m @ end, qf, limits.q_min, limits.q_max)
+    return q0, qf
 
 
 def leader_follower(
@@ -93,12 +134,15 @@ def leader_follower(
     knots: int = 10,
     waypoints: int = 200,
     limits: JointLimits | None = None,
+    end_turn: float = 0.0,
 ) -> LeaderFollower:
-    """Plan the leader along branch 2 and compute the follower (module docstring)."""
+    """Plan the leader along branch 2 and compute the follower (module docstring). With
+    `end_turn` the plan ends with the mandrel turned about B (`end_configurations`): where the
+    home mandrel would put joint 5 beyond its limit at B, the follower then carries that turn."""
     layout = layout or CellLayout()
     limits = limits or JointLimits.from_robot()
     path = fiber_path(layout.mandrel, (2,))
-    q0, qf = end_configurations(layout, path, limits)
+    q0, qf = end_configurations(layout, path, limits, end_turn)
     plan = JointPlanner(limits, knots=knots).plan(q0, qf, lam)
     t = np.linspace(0.0, plan.t_f, waypoints)
     q = plan.trajectory.sample(t).q

@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from afp_cell.m20ia import M20iAParameters
-from planning.dynamics import _dynamics
+from planning.dynamics import serial_dynamics
 from planning.errors import PlanningError
 
 
@@ -28,7 +28,7 @@ class RollerKinematics:
         q = ca.SX.sym("q", 6)
         tool = ca.SX.eye(4)
         tool[:3, 3] = ca.DM(self.params.roller_offset)
-        t = _dynamics(self.params).forward_kinematics(q) @ tool
+        t = serial_dynamics(self.params).forward_kinematics(q) @ tool
         self.forward_fn = ca.Function("roller", [q], [t])
         target = ca.SX.sym("T", 4, 4)
         err_p = t[:3, 3] - target[:3, 3]

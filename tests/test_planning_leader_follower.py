@@ -18,14 +18,28 @@ from planning.fiber_paths import STAND_OFF, reference_azimuth
 from planning.leader_follower import CellLayout, leader_follower
 from planning.serial_kinematics import roller_kinematics
 
+#: the layout of the baseline's test, where a Cartesian path drives joint 5 through 119 deg and
+#: the home mandrel would put it at 125 deg over B: the plan ends with the mandrel turned 12 deg
+TEST2_LAYOUT = CellLayout(parallel_base=(0.6, -0.4, 0.4, np.pi, 0.0, 0.0))
+CASES = {
+    "default": (CellLayout(), 0.0),
+    "test2-layout": (TEST2_LAYOUT, np.radians(12.0)),
+}
 
-@pytest.fixture(scope="module")
-def plan():
-    return leader_follower(CellLayout(), lam=0.08, knots=10, waypoints=60)
+
+@pytest.fixture(scope="module", params=list(CASES))
+def case(request):
+    layout, turn = CASES[request.param]
+    return layout, leader_follower(layout, lam=0.08, knots=10, waypoints=60, end_turn=turn)
 
 
-def test_roller_stays_normal_at_the_stand_off_on_the_path(plan):
-    layout = CellLayout()
+@pytest.fixture
+def plan(case):
+    return case[1]
+
+
+def test_roller_stays_normal_at_the_stand_off_on_the_path(case):
+    layout, plan = case
     branch = layout.mandrel.branch(2)
     kin = roller_kinematics(None)
     guess = layout.geometry.home_pose()
@@ -50,7 +64,7 @@ def test_both_robots_stay_inside_their_ranges(plan):
     assert np.abs(plan.cranks).max() < CRANK_LIMIT
     assert plan.plan.check.holds()  # every serial limit, densely
     q5 = plan.plan.check.samples.q[:, 4]
-    assert np.all(np.abs(q5) < np.radians(120.0))  # joint 5 clear of the thesis' 120 deg
+    assert np.all(np.abs(q5) < np.radians(119.0))  # joint 5 never near the thesis' 120 deg
     assert plan.sigma[0] == pytest.approx(0.0, abs=1e-9)
     assert plan.sigma[-1] == pytest.approx(plan.path.s[-1], abs=1e-9)
     moved = np.abs(plan.platform - plan.platform[0]).max()
