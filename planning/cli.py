@@ -22,6 +22,7 @@ EXAMPLES = """examples:
   cosim plan joint --deg --q0 -55 55 -40 -0.7 95 -13 --qf -45 35 -50 -0.7 95 -13 --lambda 0.08
   cosim plan joint --q0 0 0 0 0 0 0 --qf=pi/6,pi/6,-pi/3,-pi/6,pi/4,pi/6 --min-time
   cosim plan paths --branches 1 2 --curves 3 --delta 0.005 -o results/paths
+  cosim plan layup --test 1 -o results/layup1
 """
 
 _OPS = {
@@ -112,6 +113,9 @@ def add_parser(subparsers) -> None:
     from planning.paths_cli import add_paths_parser
 
     add_paths_parser(what)
+    from planning.layup_cli import add_layup_parser
+
+    add_layup_parser(what)
 
 
 def run(args: argparse.Namespace) -> int:

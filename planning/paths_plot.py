@@ -1,4 +1,5 @@
-"""PNG of the Y mandrel with fiber paths and roller frames (matplotlib 3D, mandrel frame M)."""
+"""PNGs: the Y mandrel with fiber paths and roller frames (matplotlib 3D, mandrel frame M), and
+the two robots' trajectories of a layup."""
 
 from __future__ import annotations
 
@@ -50,5 +51,34 @@ def plot_paths(path: Path, mandrel: YMandrel, paths: list[FiberPath], frames: in
     ax.set_title("0-degree paths on the Y mandrel; roller frames (x r, y g, z b) at d = 15 mm")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_layup(path: Path, t, q, platform, cranks, title: str) -> Path:
+    """Serial joints, platform pose change and crank angles of a layup against time."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    for j in range(6):
+        axes[0].plot(t, np.degrees(q[:, j]), label=f"q{j + 1}")
+        axes[2].plot(t, cranks[:, j], label=f"theta{j + 1}")
+    axes[0].axhline(119.0, color="k", ls="--", lw=0.8)
+    axes[0].set_ylabel("serial joints (deg)")
+    axes[0].legend(fontsize=7, ncol=6)
+    for j, name in enumerate(("x", "y", "z")):
+        axes[1].plot(t, 1e3 * (platform[:, j] - platform[0, j]), label=f"{name} (mm)")
+    for j, name in enumerate(("alpha", "beta", "gamma")):
+        axes[1].plot(
+            t, np.degrees(platform[:, 3 + j] - platform[0, 3 + j]), "--", label=f"{name} (deg)"
+        )
+    axes[1].set_ylabel("platform pose change")
+    axes[1].legend(fontsize=7, ncol=6)
+    for y in (-0.9948, 0.9948):
+        axes[2].axhline(y, color="k", ls="--", lw=0.8)
+    axes[2].set_ylabel("cranks (rad)")
+    axes[2].set_xlabel("t (s)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -63,3 +63,19 @@ def test_bad_input_is_one_clear_line(tmp_path, capsys, argv, message):
     assert main(base + argv) == 1
     err = capsys.readouterr().err
     assert err.startswith(message) and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("test", ["1", "2"])
+def test_plan_layup_writes_tables_for_both_robots(tmp_path, capsys, test):
+    assert main(["plan", "layup", "--test", test, "--dt", "0.1", "-o", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert f"Test {test}:" in out and "joint 5 peak" in out
+    serial = Table("q", tmp_path / "serial.csv")
+    parallel = Table("x", tmp_path / "parallel.csv", columns=[f"theta[{j}]" for j in range(1, 7)])
+    assert serial.columns == [f"q[{j}]" for j in range(1, 7)]
+    np.testing.assert_array_equal(serial.t, parallel.t)
+    assert np.degrees(np.abs(serial.data[:, 4])).max() < 120.0
+    assert np.abs(parallel.data).max() < 0.9948
+    assert (tmp_path / "layup.png").stat().st_size > 10_000
+    if test == "2":
+        assert "offset motion triggered at t = " in out
