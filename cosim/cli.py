@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from cosim.errors import CosimError, ScenarioError
+from cosim.hil import cli as hil_cli
 from planning import cli as plan_cli
 
 EXAMPLES = """examples:
@@ -95,6 +96,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="constructor option of a kind (or build option of a controller); YAML value",
     )
+    hil_cli.add_parsers(sub)  # bridge, ecu-sim: hardware in the loop
     return p
 
 
@@ -216,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         "list": _list,
         "describe": _describe,
         "plan": plan_cli.run,
+        **hil_cli.HANDLERS,
     }
     try:
         return verbs[args.verb](args)
