@@ -71,7 +71,7 @@ def add_parser(subparsers) -> None:
     """Add `plan joint` and `plan paths` to the `cosim` sub-command parsers."""
     p = subparsers.add_parser(
         "plan",
-        help="plan joint trajectories (time-jerk optimal) and fiber paths",
+        help="plan joint trajectories (time-jerk optimal), fiber paths and layups",
         description="Trajectory planning: time-jerk optimal joint plans of the serial robot "
         "(thesis eqs. 4.2-4.20) and 0-degree fiber paths on the Y mandrel.",
         epilog=EXAMPLES,
