@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from controllers import registry
-from cosim.errors import ScenarioError
+from cosim.errors import ScenarioError, UsageError
 from cosim.scenario.options import option_rows
 from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import UnitConfig
@@ -40,7 +40,7 @@ def describe_name(
         return title, ControllerUnit(name, step).describe(), None
     if name in KINDS:
         if name in ("controller", "fmu"):
-            raise KeyError(f"describe a controller by its name ({', '.join(registry.names())})")
+            raise UsageError(f"describe a controller by its name ({', '.join(registry.names())})")
         kind = KINDS[name]
         problems = Problems("cosim describe --option")
         cfg = UnitConfig(kind=name, options=options or {})
@@ -49,7 +49,7 @@ def describe_name(
             raise ScenarioError(problems)
         return f"unit kind {name}: {kind.summary}", unit.describe(), option_rows(kind.options)
     known = ", ".join(registry.names() + list(KINDS))
-    raise KeyError(f"nothing named {name!r}; controllers and unit kinds: {known}")
+    raise UsageError(f"nothing named {name!r}; controllers and unit kinds: {known}")
 
 
 def _rows(ports: tuple[Port, ...], with_default: bool) -> list[str]:
@@ -71,14 +71,17 @@ def _option_lines(rows: OptionRows) -> list[str]:
     indent = " " * 21
     for name, text, default, doc in rows:
         lines.append(f"  {name:18s} {doc}")
-        lines += textwrap.wrap(f"{text}; default {default}", 100, initial_indent=indent,
-                               subsequent_indent=indent + "  ", break_on_hyphens=False)
+        lines += textwrap.wrap(
+            f"{text}; default {default}",
+            100,
+            initial_indent=indent,
+            subsequent_indent=indent + "  ",
+            break_on_hyphens=False,
+        )
     return lines
 
 
-def format_description(
-    title: str, desc: UnitDescription, options: OptionRows | None = None
-) -> str:
+def format_description(title: str, desc: UnitDescription, options: OptionRows | None = None) -> str:
     timing = (
         "outputs at t from inputs at t (feedthrough)"
         if desc.feedthrough

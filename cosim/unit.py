@@ -22,6 +22,19 @@ Output timing (`UnitDescription.feedthrough`):
     False -> after do_step(t, dt) the outputs are the values at t + dt and depend only on the
              unit's state (plants). Such a unit breaks algebraic loops.
 
+Initialisation (what the master guarantees before the first step; libcosim does the same):
+    setup() and the initial inputs of every unit first; then connected outputs propagate in
+    dependency order: a unit without feedthrough must report its initial outputs after setup()
+    (they depend on its state only) and every reader gets them; feedthrough units get their
+    connected inputs and start, in topological order, passing their outputs on to feedthrough
+    readers; units without feedthrough start last, from their own initial inputs for what
+    feedthrough units feed them (those outputs are first valid after the step at the start).
+
+The stop: at the stop instant the feedthrough units due then step (their outputs AT the stop);
+a unit without feedthrough never steps past the stop: if its period does not divide the run
+its last step is shorter and ends at the stop, unless `fixed_step` says it cannot (then the
+run is refused before it starts).
+
 Failure contract: any exception raised by a unit method makes the unit broken. The master wraps
 it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit (end must not
 raise), and keeps what was recorded. `get_outputs` must return arrays the caller may keep: the
@@ -39,6 +52,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from cosim.errors import PortError
 
 
 @dataclass(frozen=True)
@@ -69,6 +84,7 @@ class UnitDescription:
     feedthrough: bool = True
     kind: str = ""
     info: Mapping[str, Any] = field(default_factory=dict)
+    fixed_step: bool = False  # True: do_step only with dt = period (no shortened last step)
 
     def input(self, name: str) -> Port:
         return _find(self.inputs, name, "input")
@@ -85,7 +101,7 @@ def _find(ports: tuple[Port, ...], name: str, what: str) -> Port:
         if p.name == name:
             return p
     known = ", ".join(p.name for p in ports) or "none"
-    raise KeyError(f"no {what} named {name!r} (known: {known})")
+    raise PortError(f"no {what} named {name!r} (known: {known})")
 
 
 class Unit(ABC):
