@@ -57,9 +57,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"error: {message} (see {self.prog} --help)\n")
 
 
+def _allow_path_argument(p: argparse.ArgumentParser) -> None:
+    """Files a scenario reads stay in its folder tree unless allowed (SECURITY.md)."""
+    p.add_argument(
+        "--allow-path",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="DIR",
+        help="also let the scenario read files (extends, FMUs, tables) in DIR",
+    )
+
+
 # -- run ------------------------------------------------------------------------------------
 def _run_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("scenario", type=Path, help="scenario YAML file")
+    _allow_path_argument(r)
     r.add_argument("-o", "--output", type=Path, help="results folder (default results/<name>)")
     r.add_argument("--stop", help="override the stop time, e.g. '2 s'")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress output")
@@ -103,7 +116,7 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.realtime is not None and not args.realtime > 0:
         raise UsageError(f"--realtime: FACTOR must be > 0, got {args.realtime:g}")
-    plan = plan_scenario(args.scenario)
+    plan = plan_scenario(args.scenario, args.allow_path)
     stop = _stop_ns(args.stop, plan.scenario.time.start)
     folder = args.output or child(Path("results"), plan.scenario.name)
     if args.part or args.spawn or args.merge:
@@ -151,6 +164,7 @@ def _compare(plan, folder: Path, progress: bool, stop: int | None) -> int:
 # -- validate -------------------------------------------------------------------------------
 def _validate_arguments(v: argparse.ArgumentParser) -> None:
     v.add_argument("scenarios", type=Path, nargs="+", help="scenario YAML file(s)")
+    _allow_path_argument(v)
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -161,7 +175,7 @@ def _validate(args: argparse.Namespace) -> int:
     failed = 0
     for path in args.scenarios:
         try:
-            plan = plan_scenario(path)
+            plan = plan_scenario(path, args.allow_path)
             preflight(plan)
         except ScenarioError as e:
             failed += 1

@@ -45,6 +45,11 @@ def build_unit(
     options = convert_options(kind.options, cfg.options, f"{where}.options", problems)
     if len(problems) > before:
         return None
+    if "path" in keys:  # a file the unit reads: inside the scenario's folders (SECURITY.md)
+        resolved = problems.read_path(keys["path"], f"{where}.path")
+        if resolved is None:
+            return None
+        keys["path"] = str(resolved)
     request = UnitRequest(name, options, base, period_s, keys, dict(cfg.parameters))
     try:
         return kind.build(request)
