@@ -33,7 +33,7 @@ from cosim.hil import codecs as c
 from cosim.hil.client import DriveClient
 from cosim.hil.codecs import Sample
 from cosim.hil.dbc import DbcCodec
-from cosim.hil.zenoh_io import from_wire, open_session, to_wire
+from cosim.hil.zenoh_io import from_wire, open_session, stream_publisher, to_wire
 from cosim.links import wire
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -199,7 +199,7 @@ def round_trip(cell: Cell, n: int) -> None:
 
 def pose_stream(cell: Cell, seconds: float, rate: float = 500.0) -> None:
     session = open_session([], [f"tcp/127.0.0.1:{cell.z_port}"])
-    out_pub = session.declare_publisher("bench/pose_out")
+    out_pub = stream_publisher(session, "bench/pose_out")
     got_in: list[int] = []
     dec = wire.Decoder()
 
@@ -228,7 +228,12 @@ def pose_stream(cell: Cell, seconds: float, rate: float = 500.0) -> None:
     reader = threading.Thread(target=read_can)
     reader.start()
     try:
-        time.sleep(1.0)  # Zenoh peers connect
+        deadline = time.monotonic() + 20
+        while not out_pub.matching_status.matching:  # the bridge's subscriber is declared
+            if time.monotonic() > deadline:
+                raise RuntimeError("the bridge never subscribed to bench/pose_out")
+            time.sleep(0.05)
+        time.sleep(0.5)  # and the bridge's publisher has found this subscriber
         n = int(seconds * rate)
         t0 = time.monotonic_ns()
         late = 0
@@ -270,6 +275,11 @@ def pose_stream(cell: Cell, seconds: float, rate: float = 500.0) -> None:
         print("  bridge statistics: pose_out", json.dumps(st["routes"]["pose_out"]))
         print("                     pose_in ", json.dumps(st["routes"]["pose_in"]))
         print("                     bus     ", json.dumps(st["bus"]))
+        hb = st["heartbeat"]
+        print(
+            f"  ECU heartbeat: lost {hb['lost_events']} times (a loaded machine), "
+            f"recovered {hb['recovered_events']}"
+        )
 
 
 def main() -> int:

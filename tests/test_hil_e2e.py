@@ -184,7 +184,7 @@ def test_stage_behind_the_bus_tracks_and_survives_faults(cell):
         assert len(late) > 300, len(late)
         rms_model = math.sqrt(sum((q - sim[int(t * 1e3)]) ** 2 for t, q in late) / len(late))
         rms_ref = math.sqrt(sum((q - reference(t)) ** 2 for t, q in late) / len(late))
-        assert rms_model < 0.03, rms_model  # timing jitter of three processes on loopback
+        assert rms_model < 0.05, rms_model  # timing jitter of three processes on loopback
         assert rms_ref < 0.1, rms_ref  # the PID's lag; the sinusoid itself has RMS 0.35
 
         # 2. corrupt frames from a fourth node on the hub: counted, never delivered

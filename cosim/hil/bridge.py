@@ -13,7 +13,8 @@ heartbeat, the far heartbeat's age, stale streams, safe values, status and stati
 
 Safety: a to_can route sends its safe value (hold / zero torque / a number) at its period while
 its stream is stale or after the far heartbeat was lost; commands arriving then are withheld
-until the heartbeat is back (a restarted ECU is picked up again). Every change of state is
+until the heartbeat is back (a restarted ECU is picked up again). Routes without a safe value
+(pose streams) keep forwarding. Every change of state is
 published as JSON on `status_key`, with the cause, for the simulation to stop on.
 """
 
@@ -33,7 +34,7 @@ from cosim.hil.config import BridgeConfig, RouteConfig, heartbeat_timeout_ns, ro
 from cosim.hil.errors import FrameError
 from cosim.hil.health import BusStats, HeartbeatStats, RollingCounter, RouteStats
 from cosim.hil.routes import CODECS, Feed, RouteCodec
-from cosim.hil.zenoh_io import from_wire, open_session, to_wire
+from cosim.hil.zenoh_io import from_wire, open_session, stream_publisher, to_wire
 from cosim.links import wire
 
 log = logging.getLogger("cosim.hil.bridge")
@@ -120,7 +121,7 @@ class Bridge:
         self._status_pub = self._session.declare_publisher(self.cfg.status_key)
         for r in self.routes:
             if r.cfg.direction == "from_can":
-                r.publisher = self._session.declare_publisher(r.cfg.key, express=True)  # unbatched
+                r.publisher = stream_publisher(self._session, r.cfg.key)
             else:
                 handler = self._subscriber(r)
                 self._subs.append(self._session.declare_subscriber(r.cfg.key, handler))
@@ -263,8 +264,8 @@ class Bridge:
         route.last, route.stats.last_ns = sample, now
         self._last_t_ns = sample.t_ns
         route.stats.stale = False
-        if self.hb.lost:
-            return  # withheld: the supervisor sends the safe value (or nothing before the start)
+        if self.hb.lost and route.safe != "none":
+            return  # a command withheld: the supervisor sends the safe value instead
         self._send_route(route, sample, None)
         route.stats.forwarded += 1
 

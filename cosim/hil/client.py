@@ -18,7 +18,7 @@ from typing import Any
 
 from cosim.hil.codecs import Sample
 from cosim.hil.errors import HilError
-from cosim.hil.zenoh_io import from_wire, to_wire
+from cosim.hil.zenoh_io import from_wire, stream_publisher, to_wire
 from cosim.links import wire
 
 
@@ -26,7 +26,7 @@ class DriveClient:
     """Commands out, feedback and status in (see the module docstring)."""
 
     def __init__(self, session: Any, command_key: str, feedback_key: str, status_key: str):
-        self._pub = session.declare_publisher(command_key, express=True)  # no batching delay
+        self._pub = stream_publisher(session, command_key)
         self._cond = threading.Condition()
         self._decoder = wire.Decoder("drive-client")
         self._feedback_key = feedback_key

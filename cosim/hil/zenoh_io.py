@@ -45,3 +45,17 @@ def open_session(listen: list[str], connect: list[str]) -> Any:
     # a restarted peer is found again within ~0.5 s
     conf.insert_json5("connect/retry", "{period_init_ms: 100, period_max_ms: 500}")
     return zenoh.open(conf)
+
+
+def stream_publisher(session: Any, key: str) -> Any:
+    """A publisher for a sample stream: sent at once (express, no batching delay), reliable,
+    and blocking rather than dropping when the peer is slow (a lost command or measurement is
+    a gap the other side counts; a short wait is not)."""
+    import zenoh
+
+    return session.declare_publisher(
+        key,
+        express=True,
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        reliability=zenoh.Reliability.RELIABLE,
+    )
