@@ -19,7 +19,7 @@ units:
     options: {size: 1, unit: rad}
     parameters: {amplitude: 0.5, omega: 3.141592653589793}   # 0.5 Hz
   stage:
-    kind: can_drive
+    kind: hil_drive
     options: {bridge: hil/bridge_remote.yaml, ecu: hil/ecu_stage.yaml, launch: true,
               sync: lockstep}
 

@@ -1,7 +1,7 @@
 """The stage in hardware: scenarios/hil_stage.yaml (drive behind the bus, launched as hub +
 bridge + ECU processes) against scenarios/hil_stage_sim.yaml (the same drive in-process).
 
-    master: reference -> stage(can_drive) --zenoh--> bridge --CAN hub--> ecu-sim (lockstep)
+    master: reference -> stage(hil_drive) --zenoh--> bridge --CAN hub--> ecu-sim (lockstep)
     master: reference -> stage(drive)                                     (all simulated)
 """
 

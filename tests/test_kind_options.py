@@ -121,6 +121,10 @@ CORPUS = [
     ("{kind: fmu, path: x.fmu, controller: smc}", "controller", "has no key 'controller'"),
     ("{kind: fmu, path: x.fmu, fmi: 2}", "fmi", "has no key 'fmi'"),
     ("{kind: fmu, path: missing.fmu}", "path", "not found"),
+    # the stage's drive, simulated or behind the CAN bridge (cosim.hil)
+    ("{kind: drive, options: {inertia: 1}}", "options.inertia", "unknown option"),
+    ("{kind: hil_drive, options: {sync: sometimes}}", "options.sync", "'lockstep'"),
+    ("{kind: hil_drive, options: {bridge: none.yaml}}", "options.bridge", "not found"),
     # the kind itself
     ("{kind: serial_robt}", "kind", "unknown kind 'serial_robt'; expected one of: constant"),
 ]

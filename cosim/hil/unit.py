@@ -1,8 +1,8 @@
 """The stage drive as a unit of a scenario: simulated in-process (`drive`) or behind the CAN bus
-(`can_drive`), with the same ports, so one scenario line moves the stage into hardware.
+(`hil_drive`), with the same ports, so one scenario line moves the stage into hardware.
 
 drive       the axis of cosim.hil.drive stepped by the master: q_ref in, q out (at t + dt).
-can_drive   the same ports; each step publishes q_ref over Zenoh to a `cosim bridge`, which sends
+hil_drive   the same ports; each step publishes q_ref over Zenoh to a `cosim bridge`, which sends
             the CAN command to the drive (`cosim ecu-sim` or real hardware) and returns its
             measured q. `sync: lockstep` waits for the answer to this step's command (the ECU in
             lockstep mode steps once per command: the run equals the `drive` run to the codec's
@@ -37,7 +37,7 @@ import yaml
 from cosim.hil import codecs as c
 from cosim.hil.drive import Drive, DriveParams
 from cosim.hil.errors import HilError
-from cosim.kind import Bound, UnitKind, UnitRequest, option
+from cosim.kind import Bound, KindError, UnitKind, UnitRequest, option
 from cosim.unit import Port, Unit, UnitDescription
 
 _PARAMS = tuple(f.name for f in dataclasses.fields(DriveParams))
@@ -84,8 +84,8 @@ class DriveUnit(Unit):
 
 @dataclasses.dataclass(frozen=True)
 class CanDriveOptions:
-    bridge: str = option("hil/bridge_remote.yaml", "bridge file (its keys and endpoint)")
-    ecu: str | None = option("hil/ecu_stage.yaml", "ECU file, started when launch is true")
+    bridge: str | None = option(None, "bridge file (its keys and endpoint); needed to run")
+    ecu: str | None = option(None, "ECU file, started when launch is true")
     launch: bool = option(False, "start hub, bridge and ECU as child processes (loopback)")
     sync: Literal["lockstep", "latest"] = option("lockstep", "wait for each answer, or not")
     timeout: Annotated[float, Bound(gt=0)] = option(5.0, "seconds to wait for an answer")
@@ -164,13 +164,9 @@ class CanDriveUnit(Unit):
 
     def __init__(self, name: str, options: CanDriveOptions, base: Path):
         super().__init__(name)
-        self.options = options
-        self.bridge_cfg = yaml.safe_load((base / options.bridge).read_text())
-        self.ecu_cfg = (
-            yaml.safe_load((base / options.ecu).read_text())
-            if options.launch and options.ecu
-            else None
-        )
+        self.options, self.base = options, base
+        self.bridge_cfg: dict[str, Any] = {}
+        self.ecu_cfg: dict[str, Any] | None = None
         self.q_ref, self.q = 0.0, options.q0
         self._client: Any = None
         self._session: Any = None
@@ -183,7 +179,7 @@ class CanDriveUnit(Unit):
             _PORTS_OUT,
             (),
             feedthrough=False,
-            kind="can_drive",
+            kind="hil_drive",
             info={"bridge": self.options.bridge, "sync": self.options.sync},
         )
 
@@ -191,6 +187,12 @@ class CanDriveUnit(Unit):
         from cosim.hil.client import DriveClient
         from cosim.hil.zenoh_io import open_session
 
+        opts = self.options
+        if opts.bridge is None:
+            raise HilError(f"unit {self.name}: options.bridge names no bridge file")
+        self.bridge_cfg = yaml.safe_load((self.base / opts.bridge).read_text())
+        if opts.launch and opts.ecu:
+            self.ecu_cfg = yaml.safe_load((self.base / opts.ecu).read_text())
         routes = self.bridge_cfg["routes"]
         command = next(r["key"] for r in routes.values() if r["direction"] == "to_can")
         position = next(r["key"] for r in routes.values() if r["direction"] == "from_can")
@@ -244,12 +246,16 @@ DRIVE = UnitKind(
 )
 
 
-def _can_drive(req: UnitRequest) -> Unit:
+def _hil_drive(req: UnitRequest) -> Unit:
+    for key in ("bridge", "ecu"):
+        given = getattr(req.options, key)
+        if given is not None and not (req.base / given).is_file():
+            raise KindError(f"options.{key}", f"file not found: {given} (in {req.base})")
     return CanDriveUnit(req.name, req.options, req.base)
 
 
-CAN_DRIVE = UnitKind(
+HIL_DRIVE = UnitKind(
     "the stage's drive behind a CAN bus (via cosim bridge; optional launch)",
     CanDriveOptions,
-    _can_drive,
+    _hil_drive,
 )
