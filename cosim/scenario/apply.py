@@ -8,6 +8,7 @@ Nothing is instantiated or run here: units are constructed and described only.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import numpy as np
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
 from cosim.errors import PortError, ScenarioError
 from cosim.scenario.events import add_events, event_signals
+from cosim.scenario.files import PathPolicy
 from cosim.scenario.loader import load_scenario
 from cosim.scenario.partitions import check_partitions, crossing_loops, owners
 from cosim.scenario.preflight import build_unit
@@ -36,15 +38,17 @@ class Plan:
     record: list[tuple[str, str]] = field(default_factory=list)
     record_period_ns: int = 0
     variants: dict[str, Plan] = field(default_factory=dict)  # compare: name -> plan
+    paths: PathPolicy | None = None  # where its files may be (variants are held to it too)
 
 
-def plan_scenario(path: str | Path) -> Plan:
+def plan_scenario(path: str | Path, allow_paths: Sequence[str | Path] = ()) -> Plan:
     """Load, check and wire a scenario file; raise ScenarioError with every problem found.
 
     A scenario with a `compare:` section is checked with every variant applied too, so a bad
-    variant is reported before anything runs (see cosim.compare)."""
+    variant is reported before anything runs (see cosim.compare). Files it reads must lie in
+    its folder tree or in `allow_paths` (cosim.scenario.files)."""
     path = Path(path)
-    scenario, data, problems = load_scenario(path)
+    scenario, data, problems = load_scenario(path, allow_paths)
     if problems:  # schema problems first: wiring a half-parsed file would only add noise
         raise ScenarioError(problems)
     plan = wire(scenario, data, path, problems)
@@ -72,7 +76,7 @@ def wire(scenario: Scenario, data: dict, path: Path, problems: Problems) -> Plan
         across = crossing_loops(system, e.loop, owners(scenario))
         problems.add("partitions" if across else "connections", across or str(e))
     check_partitions(scenario, system, path.parent, problems)
-    plan = Plan(scenario, path, data, system)
+    plan = Plan(scenario, path, data, system, paths=problems.paths)
     plan.record_period_ns = scenario.record.period or scenario.time.step
     plan.record = _record_signals(scenario, system, problems)
     plan.record += event_signals(system, plan.record)
@@ -114,8 +118,14 @@ def _add_unit(
     except (ValueError, TypeError, OSError) as e:
         problems.add(f"{where}.options", str(e))
         return
+    except Exception as e:  # noqa: BLE001 - a bad option must not end validation in a traceback
+        problems.add(f"{where}.options", f"cannot build the unit: {type(e).__name__}: {e}")
+        return
     params = _values(cfg.parameters, desc.parameters, f"{where}.parameters", "parameter", problems)
     inputs = _values(cfg.inputs, desc.inputs, f"{where}.inputs", "input", problems)
+    check = getattr(unit, "parameter_problems", None)  # a kind's own ranges (omega0 > 0, ...)
+    for key, message in (check(params) if check else {}).items():
+        problems.add(f"{where}.parameters.{key}", message)
     if any(p.name == "seed" for p in desc.parameters) and "seed" not in params:
         params["seed"] = np.array([float(derived_seed(s.seed, name))])
     system.add(unit, period, parameters=params, initial_inputs=inputs)
