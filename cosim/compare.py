@@ -15,64 +15,15 @@ comparison.json and one PNG per compared plot into results/<name>/.
 from __future__ import annotations
 
 import json
-import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from cosim.errors import Problem, ScenarioError
 from cosim.results_folder import ResultsFolder
-from cosim.scenario.apply import Plan, wire
-from cosim.scenario.loader import merge
-from cosim.scenario.schema import Scenario
-from cosim.scenario.strict import Problems, convert
+from cosim.scenario.apply import Plan
+from cosim.scenario.variants import plan_variants, slug
 
-
-def slug(name: str) -> str:
-    """A folder name for a variant ('RBF-SMC' -> 'rbf-smc'); never '.', '..' or hidden."""
-    return re.sub(r"[^a-z0-9_.-]+", "_", name.lower()).strip("_.") or "variant"
-
-
-def plan_variants(plan: Plan) -> dict[str, Plan]:
-    """Plan every variant of `plan`; one ScenarioError lists the problems of all of them."""
-    cfg = plan.scenario.compare
-    assert cfg is not None
-    file = str(plan.file)
-    found: list[Problem] = []
-    if not cfg.variants:
-        found.append(Problem(file, "compare.variants", "a comparison needs at least one variant"))
-    for key, names, known in (
-        ("tables", cfg.tables, plan.scenario.metrics),
-        ("plots", cfg.plots, plan.scenario.plots),
-    ):
-        for i, name in enumerate(names):
-            if name not in known:
-                message = f"no {key[:-1] if key == 'plots' else 'metric'} named {name!r}"
-                found.append(
-                    Problem(file, f"compare.{key}[{i}]", f"{message}; known: {list(known)}")
-                )
-    if len(set(map(slug, cfg.variants))) != len(cfg.variants):
-        found.append(Problem(file, "compare.variants", "variant names must differ as folders"))
-    base = {k: v for k, v in plan.data.items() if k != "compare"}
-    plans: dict[str, Plan] = {}
-    for name, overrides in cfg.variants.items():
-        where = f"compare.variants.{name}"
-        problems = Problems(file)
-        if not isinstance(overrides, dict):
-            found.append(Problem(file, where, "expected a mapping of overrides"))
-            continue
-        data = merge(base, overrides, (), {}, file)
-        scenario = convert(Scenario, data, "", problems)
-        try:
-            if problems or scenario is None:
-                raise ScenarioError(problems)
-            scenario.name = plan.scenario.name
-            plans[name] = wire(scenario, data, plan.file, problems)
-        except ScenarioError as e:
-            found += [Problem(file, f"{where}: {p.path}", p.message) for p in e.problems]
-    if found:
-        raise ScenarioError(found)
-    return plans
+__all__ = ["plan_variants", "run_comparison", "slug"]  # planning lives in cosim.scenario
 
 
 def _stderr(text: str) -> None:

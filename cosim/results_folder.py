@@ -61,9 +61,18 @@ class ResultsFolder:
     `with ResultsFolder(X) as rf:` writes go to `rf.path`; `rf.publish()` swaps it in."""
 
     def __init__(self, final: Path, note: Callable[[str], None] | None = None):
-        self.final = Path(final)
+        # absolute from the start: a library that changes the working directory mid-run
+        # (fmpy after a failed load) cannot move where the results go
+        self.shown = Path(final)
+        try:
+            child(self.shown.parent, self.shown.name)  # a plain name: not '.', '..' or hidden
+        except ResultsError:
+            raise ResultsError(
+                f"results folder {str(final)!r} must end in a plain folder name "
+                "(not '.', '..' or a hidden name): it is replaced as a whole"
+            ) from None
+        self.final = Path(os.path.abspath(final))
         parent, name = self.final.parent, self.final.name
-        child(parent, name)  # the folder's own name must be a plain component
         self.path = parent / f"{name}.partial"
         self.prev = parent / f"{name}.prev"
         self.killed = parent / f"{name}.killed"
@@ -97,7 +106,7 @@ class ResultsFolder:
             holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
             os.close(fd)
             raise ResultsError(
-                f"results folder {self.final} is in use by another run (pid {holder}); "
+                f"results folder {self.shown} is in use by another run (pid {holder}); "
                 "wait for it to end or choose another folder with -o"
             ) from None
         os.ftruncate(fd, 0)
@@ -128,8 +137,8 @@ class ResultsFolder:
                 shutil.rmtree(self.killed)
             self.path.rename(self.killed)
             self.note(
-                f"note: an earlier run into {self.final} was killed before it ended; its partial "
-                f"results are in {self.killed}/ (status killed)"
+                f"note: an earlier run into {self.shown} was killed before it ended; its partial "
+                f"results are in {self.shown.with_name(self.killed.name)}/ (status killed)"
             )
         else:
             shutil.rmtree(self.path)

@@ -139,7 +139,7 @@ def run_plan(
         manifest = _manifest(plan, stop)
         manifest["skipped"] = analysis.skipped
         write_json(rf.path / "manifest.json", manifest)
-        result = RunResult(rf.final, rf.final / csv.name, 0.0, to_s(stop - s.time.start))
+        result = RunResult(rf.shown, rf.shown / csv.name, 0.0, to_s(stop - s.time.start))
         result.skipped = list(analysis.skipped)
         error: BaseException | None = None
         with _stop_signals() as fired:

@@ -99,3 +99,37 @@ def test_unknown_variant_is_a_usage_error(tmp_path, capsys):
     path.write_text(SHORT)
     assert main(["run", str(path), "--variant", "x", "-q", "-o", str(tmp_path / "o")]) == 2
     assert "no variant 'x'" in capsys.readouterr().err
+
+
+BAD_ANALYSIS = """
+name: bad_analysis
+time: {stop: 20 ms, step: 1 ms}
+units:
+  ref: {kind: sinusoid, options: {size: 2}}
+  other: {kind: sinusoid, options: {size: 3}}
+metrics:
+  m: {signal: ref.y, labels: [a, b, c], components: [0, 5], wrap_angles: [2], scales: [1]}
+  diff: {signal: ref.y, minus: other.y}
+plots:
+  p: {signals: [ref.y, other.y]}
+  q: {signals: [ref.y], ylabels: [x], legend: [a, b], window: [10 ms, 5 ms]}
+"""
+
+
+def test_validate_checks_metric_and_plot_settings_as_the_run_does(tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text(BAD_ANALYSIS)
+    assert main(["validate", str(path)]) == 1
+    err = capsys.readouterr().err
+    for where in (
+        "metrics.m.components",
+        "metrics.m.wrap_angles",
+        "metrics.m.labels",
+        "metrics.m.scales",
+        "metrics.diff.minus",
+        "plots.p.signals",
+        "plots.q.window",
+    ):
+        assert f"bad.yaml: {where}:" in err, where
+    assert main(["run", str(path), "-q", "-o", str(tmp_path / "out")]) == 1
+    assert not (tmp_path / "out").exists() and not (tmp_path / "out.partial").exists()

@@ -189,3 +189,9 @@ def test_a_csv_of_time_only_reads_back(tmp_path):
     Execution(system, 0, 3 * MS, [CsvRecorder(path, [], MS)]).run()
     rec = read_csv(path)
     assert rec.time.tolist() == [0.0, 0.001, 0.002, 0.003] and rec.names == []
+
+
+@pytest.mark.parametrize("folder", [".", "..", "x/.."])
+def test_the_results_folder_is_never_the_working_directory_or_its_parent(tmp_path, folder):
+    with pytest.raises(ResultsError, match="must end in a plain folder name"):
+        run_plan(plan_scenario(scenario(tmp_path)), Path(folder), progress=False)

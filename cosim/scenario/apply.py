@@ -49,9 +49,9 @@ def plan_scenario(path: str | Path) -> Plan:
         raise ScenarioError(problems)
     plan = wire(scenario, data, path, problems)
     if scenario.compare is not None:
-        from cosim.compare import plan_variants
+        from cosim.scenario.variants import plan_variants
 
-        plan.variants = plan_variants(plan)
+        plan.variants = plan_variants(plan, wire)
     return plan
 
 
