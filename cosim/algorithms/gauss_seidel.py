@@ -38,7 +38,7 @@ from cosim.algorithms.base import Algorithm
 from cosim.algorithms.ordering import step_order
 from cosim.errors import LinkError, RunStopped, UnitError
 from cosim.system import Connection, SystemStructure, UnitEntry
-from cosim.time import format_ns, to_s
+from cosim.time import MAX_NS, format_ns, to_s
 
 # raised through as they are: a unit of a partition failed, the link to it, a stop request
 _PASS = (UnitError, LinkError, RunStopped)
@@ -80,6 +80,7 @@ class GaussSeidel(Algorithm):
         self._known: set[str] = set()
         self.start_ns = 0
         self.stop_ns: int | None = None
+        self._stop = MAX_NS
 
     # -- building ------------------------------------------------------------------------
     def add_unit(self, name: str, entry: UnitEntry) -> None:
@@ -116,6 +117,7 @@ class GaussSeidel(Algorithm):
     # -- initialisation ------------------------------------------------------------------
     def initialize(self, start_ns: int, stop_ns: int | None = None) -> None:
         self.stop_ns = stop_ns
+        self._stop = stop_ns if stop_ns is not None else MAX_NS
         self.setup_units(start_ns)
         self.start_units()
 
@@ -169,23 +171,24 @@ class GaussSeidel(Algorithm):
         return min([s.next_ns for s in self._order])
 
     def step(self, t_ns: int, final: bool = False) -> None:
-        for slot in self._order:
-            if slot.next_ns == t_ns and (slot.feedthrough or not final):
-                try:
+        slot = None
+        try:
+            for slot in self._order:
+                if slot.next_ns == t_ns and (not final or slot.feedthrough):
                     self._step(slot, t_ns)
-                except _PASS:
-                    raise
-                except Exception as e:
-                    raise UnitError(slot.name, to_s(t_ns), f"{type(e).__name__}: {e}") from e
+        except _PASS:
+            raise
+        except Exception as e:
+            assert slot is not None
+            raise UnitError(slot.name, to_s(t_ns), f"{type(e).__name__}: {e}") from e
 
     def _step(self, slot: _Slot, t: int) -> None:
         unit = slot.entry.unit
         if slot.sources:
             unit.set_inputs({dst: src.read(port, t, dl) for dst, src, port, dl in slot.sources})
         dt = slot.period_ns
-        stop = self.stop_ns
-        if not slot.feedthrough and stop is not None and t + dt > stop:
-            dt = stop - t  # the last step ends at the stop (module docstring)
+        if t + dt > self._stop and not slot.feedthrough:
+            dt = self._stop - t  # the last step ends at the stop (module docstring)
         unit.do_step(t, dt)
         slot.prev_outputs = slot.outputs
         slot.outputs = unit.get_outputs()
