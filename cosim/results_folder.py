@@ -14,6 +14,7 @@ one plain component inside it (`child`), so nothing is written outside the folde
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
@@ -46,14 +47,23 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     text = json.dumps(data, indent=2, default=str) + "\n"
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
-    fd = os.open(tmp, flags, 0o644)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        fd = os.open(tmp, flags, 0o644)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+    except OSError as e:
+        raise ResultsError(f"cannot write {path}: {_reason(e)}") from e
+
+
+def _reason(e: OSError) -> str:
+    return {errno.ENOSPC: "disk full", errno.EFBIG: "file size limit reached"}.get(
+        e.errno or 0, e.strerror or str(e)
+    )
 
 
 class ResultsFolder:
@@ -81,14 +91,19 @@ class ResultsFolder:
         self._lock_fd: int | None = None
 
     def __enter__(self) -> ResultsFolder:
-        parent = self.final.parent
-        parent.mkdir(parents=True, exist_ok=True)
-        for p in (self.final, self.path, self.prev, self.killed, self.lock_path):
-            _refuse_link(p)
-        self._lock()
+        try:
+            self.final.parent.mkdir(parents=True, exist_ok=True)
+            for p in (self.final, self.path, self.prev, self.killed, self.lock_path):
+                _refuse_link(p)
+            self._lock()
+        except OSError as e:
+            raise ResultsError(f"cannot use results folder {self.shown}: {_reason(e)}") from e
         try:
             self._clear_stale()
             self.path.mkdir()
+        except OSError as e:
+            self._unlock()
+            raise ResultsError(f"cannot use results folder {self.shown}: {_reason(e)}") from e
         except BaseException:
             self._unlock()
             raise
@@ -145,9 +160,15 @@ class ResultsFolder:
 
     def publish(self) -> Path:
         """Swap the run's folder in as X; the folder it replaces becomes X.prev."""
-        if self.final.exists():
-            if self.prev.exists():
-                shutil.rmtree(self.prev)
-            self.final.rename(self.prev)
-        self.path.rename(self.final)
+        try:
+            if self.final.exists():
+                if self.prev.exists():
+                    shutil.rmtree(self.prev)
+                self.final.rename(self.prev)
+            self.path.rename(self.final)
+        except OSError as e:
+            raise ResultsError(
+                f"cannot swap {self.path.name} in as {self.shown}: {_reason(e)}; "
+                f"the run's results stay in {self.shown.with_name(self.path.name)}"
+            ) from e
         return self.final
