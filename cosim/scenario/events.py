@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cosim.errors import CosimError
 from cosim.scenario.schema import Duration, Scenario, Value
 from cosim.scenario.strict import Problems, convert
 from cosim.system import Connection, SystemStructure
@@ -57,7 +58,7 @@ _BIN = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: n
 _CMP = {ast.Lt: np.less, ast.LtE: np.less_equal, ast.Gt: np.greater, ast.GtE: np.greater_equal}
 
 
-class ConditionError(ValueError):
+class ConditionError(CosimError, ValueError):
     """A condition that cannot be compiled; the message says which part and why."""
 
 
