@@ -26,6 +26,13 @@ _DURATION = re.compile(
 MAX_NS = 2**63 - 1  # int64 nanoseconds, as libcosim: about 292 years
 
 
+_TOO_LARGE = f"is too large (at most {MAX_NS // NS_PER_S} s)"
+
+
+class DurationRangeError(ValueError):
+    """A well-formed duration that is not finite or does not fit int64 nanoseconds."""
+
+
 def to_ns(seconds: float) -> int:
     """Seconds (float) -> nanoseconds (int), rounded to the nearest nanosecond."""
     return int(round(seconds * NS_PER_S))
@@ -47,7 +54,7 @@ def parse_duration(value: object) -> int:
 
 def _bounded(ns: int, value: object) -> int:
     if abs(ns) > MAX_NS:
-        raise ValueError(f"duration {value!r} is too large (at most {MAX_NS // NS_PER_S} s)")
+        raise DurationRangeError(f"duration {value!r} {_TOO_LARGE}")
     return ns
 
 
@@ -56,9 +63,9 @@ def _parse(value: object) -> int:
         raise ValueError(f"expected a duration such as '1 ms' or 0.5 (seconds), got {value!r}")
     if isinstance(value, int | float):
         if not math.isfinite(value):
-            raise ValueError(f"expected a finite duration, got {value!r}")
+            raise DurationRangeError(f"expected a finite duration, got {value!r}")
         if abs(value) > MAX_NS / NS_PER_S:
-            raise ValueError(f"duration {value!r} is too large (at most {MAX_NS // NS_PER_S} s)")
+            raise DurationRangeError(f"duration {value!r} {_TOO_LARGE}")
         return to_ns(float(value))
     if isinstance(value, str):
         m = _DURATION.match(value)
@@ -77,9 +84,12 @@ def _parse(value: object) -> int:
 def _exact_ns(number: str, scale: int) -> int:
     from decimal import Decimal
 
-    value = Decimal(number) * scale
+    try:
+        value = Decimal(number) * scale
+    except ArithmeticError:  # decimal.Overflow for an exponent such as 1e9999999
+        raise DurationRangeError(f"duration {number[:40]!r} is too large") from None
     if not value.is_finite() or abs(value) > MAX_NS:
-        raise ValueError(f"duration {number!r} is too large (at most {MAX_NS // NS_PER_S} s)")
+        raise DurationRangeError(f"duration {number!r} {_TOO_LARGE}")
     return int(value.to_integral_value())
 
 

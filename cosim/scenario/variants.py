@@ -47,7 +47,7 @@ def plan_variants(plan: Any, wire: Callable[..., Any]) -> dict[str, Any]:
     plans: dict[str, Any] = {}
     for name, overrides in cfg.variants.items():
         where = f"compare.variants.{name}"
-        problems = Problems(file)
+        problems = Problems(file, paths=plan.paths)
         if not isinstance(overrides, dict):
             found.append(Problem(file, where, "expected a mapping of overrides"))
             continue
