@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 import re
 
+from cosim.errors import CosimError
+
 NS_PER_S = 1_000_000_000
 
 _UNIT_NS = {
@@ -29,7 +31,7 @@ MAX_NS = 2**63 - 1  # int64 nanoseconds, as libcosim: about 292 years
 _TOO_LARGE = f"is too large (at most {MAX_NS // NS_PER_S} s)"
 
 
-class DurationRangeError(ValueError):
+class DurationRangeError(CosimError, ValueError):
     """A well-formed duration that is not finite or does not fit int64 nanoseconds."""
 
 

@@ -14,13 +14,15 @@ import os
 import stat
 from pathlib import Path
 
+from cosim.errors import CosimError
+
 MAX_SCENARIO_BYTES = 1 << 20  # 1 MiB: the largest shipped scenario is ~10 kB
 MAX_TABLE_BYTES = 64 << 20  # 64 MiB of CSV
 MAX_PATH_CHARS = 4096  # PATH_MAX on Linux
 MAX_NAME_CHARS = 255  # NAME_MAX: one path component
 
 
-class InputFileError(ValueError):
+class InputFileError(CosimError, ValueError):
     """A file a scenario names cannot be used; the message names the path, never its content."""
 
 
