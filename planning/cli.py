@@ -22,6 +22,7 @@ EXAMPLES = """examples:
   cosim plan joint --deg --q0 -55 55 -40 -0.7 95 -13 --qf -45 35 -50 -0.7 95 -13 --lambda 0.08
   cosim plan joint --q0 0 0 0 0 0 0 --qf=pi/6,pi/6,-pi/3,-pi/6,pi/4,pi/6 --min-time
   cosim plan paths --branches 1 2 --curves 3 --delta 0.005 -o results/paths
+  cosim plan layup --test 1 -o results/layup1
 """
 
 _OPS = {
@@ -70,7 +71,7 @@ def add_parser(subparsers) -> None:
     """Add `plan joint` and `plan paths` to the `cosim` sub-command parsers."""
     p = subparsers.add_parser(
         "plan",
-        help="plan joint trajectories (time-jerk optimal) and fiber paths",
+        help="plan joint trajectories (time-jerk optimal), fiber paths and layups",
         description="Trajectory planning: time-jerk optimal joint plans of the serial robot "
         "(thesis eqs. 4.2-4.20) and 0-degree fiber paths on the Y mandrel.",
         epilog=EXAMPLES,
@@ -112,6 +113,9 @@ def add_parser(subparsers) -> None:
     from planning.paths_cli import add_paths_parser
 
     add_paths_parser(what)
+    from planning.layup_cli import add_layup_parser
+
+    add_layup_parser(what)
 
 
 def run(args: argparse.Namespace) -> int:
