@@ -14,6 +14,7 @@ one plain component inside it (`child`), so nothing is written outside the folde
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
@@ -46,14 +47,23 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     text = json.dumps(data, indent=2, default=str) + "\n"
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
-    fd = os.open(tmp, flags, 0o644)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        fd = os.open(tmp, flags, 0o644)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+    except OSError as e:
+        raise ResultsError(f"cannot write {path}: {_reason(e)}") from e
+
+
+def _reason(e: OSError) -> str:
+    return {errno.ENOSPC: "disk full", errno.EFBIG: "file size limit reached"}.get(
+        e.errno or 0, e.strerror or str(e)
+    )
 
 
 class ResultsFolder:
@@ -61,9 +71,18 @@ class ResultsFolder:
     `with ResultsFolder(X) as rf:` writes go to `rf.path`; `rf.publish()` swaps it in."""
 
     def __init__(self, final: Path, note: Callable[[str], None] | None = None):
-        self.final = Path(final)
+        # absolute from the start: a library that changes the working directory mid-run
+        # (fmpy after a failed load) cannot move where the results go
+        self.shown = Path(final)
+        try:
+            child(self.shown.parent, self.shown.name)  # a plain name: not '.', '..' or hidden
+        except ResultsError:
+            raise ResultsError(
+                f"results folder {str(final)!r} must end in a plain folder name "
+                "(not '.', '..' or a hidden name): it is replaced as a whole"
+            ) from None
+        self.final = Path(os.path.abspath(final))
         parent, name = self.final.parent, self.final.name
-        child(parent, name)  # the folder's own name must be a plain component
         self.path = parent / f"{name}.partial"
         self.prev = parent / f"{name}.prev"
         self.killed = parent / f"{name}.killed"
@@ -72,14 +91,19 @@ class ResultsFolder:
         self._lock_fd: int | None = None
 
     def __enter__(self) -> ResultsFolder:
-        parent = self.final.parent
-        parent.mkdir(parents=True, exist_ok=True)
-        for p in (self.final, self.path, self.prev, self.killed, self.lock_path):
-            _refuse_link(p)
-        self._lock()
+        try:
+            self.final.parent.mkdir(parents=True, exist_ok=True)
+            for p in (self.final, self.path, self.prev, self.killed, self.lock_path):
+                _refuse_link(p)
+            self._lock()
+        except OSError as e:
+            raise ResultsError(f"cannot use results folder {self.shown}: {_reason(e)}") from e
         try:
             self._clear_stale()
             self.path.mkdir()
+        except OSError as e:
+            self._unlock()
+            raise ResultsError(f"cannot use results folder {self.shown}: {_reason(e)}") from e
         except BaseException:
             self._unlock()
             raise
@@ -97,7 +121,7 @@ class ResultsFolder:
             holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
             os.close(fd)
             raise ResultsError(
-                f"results folder {self.final} is in use by another run (pid {holder}); "
+                f"results folder {self.shown} is in use by another run (pid {holder}); "
                 "wait for it to end or choose another folder with -o"
             ) from None
         os.ftruncate(fd, 0)
@@ -128,17 +152,23 @@ class ResultsFolder:
                 shutil.rmtree(self.killed)
             self.path.rename(self.killed)
             self.note(
-                f"note: an earlier run into {self.final} was killed before it ended; its partial "
-                f"results are in {self.killed}/ (status killed)"
+                f"note: an earlier run into {self.shown} was killed before it ended; its partial "
+                f"results are in {self.shown.with_name(self.killed.name)}/ (status killed)"
             )
         else:
             shutil.rmtree(self.path)
 
     def publish(self) -> Path:
         """Swap the run's folder in as X; the folder it replaces becomes X.prev."""
-        if self.final.exists():
-            if self.prev.exists():
-                shutil.rmtree(self.prev)
-            self.final.rename(self.prev)
-        self.path.rename(self.final)
+        try:
+            if self.final.exists():
+                if self.prev.exists():
+                    shutil.rmtree(self.prev)
+                self.final.rename(self.prev)
+            self.path.rename(self.final)
+        except OSError as e:
+            raise ResultsError(
+                f"cannot swap {self.path.name} in as {self.shown}: {_reason(e)}; "
+                f"the run's results stay in {self.shown.with_name(self.path.name)}"
+            ) from e
         return self.final

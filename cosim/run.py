@@ -16,6 +16,7 @@ the setup (FMU builds, unit start) is timed apart.
 from __future__ import annotations
 
 import hashlib
+import os
 import platform
 import signal
 import sys
@@ -70,8 +71,10 @@ class _Terminate(BaseException):
 
 @contextmanager
 def _stop_signals() -> Iterator[dict]:
-    """SIGTERM and SIGHUP stop the run like Ctrl-C does (once; later ones are ignored until
-    the run has written its final state). Main thread only: elsewhere signals stay as they are.
+    """SIGTERM and SIGHUP stop the run like Ctrl-C does. The first signal lets the run write its
+    final state; a second one is not held back (Ctrl-C again raises at once, SIGTERM again
+    ends the process) for a run that hangs in its cleanup. Main thread only: elsewhere
+    signals stay as they are.
     """
     fired: dict = {}
     if threading.current_thread() is not threading.main_thread():
@@ -80,14 +83,15 @@ def _stop_signals() -> Iterator[dict]:
 
     def handler(signum: int, frame: object) -> None:
         if fired:
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
             return
         fired["signal"] = signal.Signals(signum).name
         raise _Terminate(fired["signal"])
 
     def sigint(signum: int, frame: object) -> None:
-        if fired:
-            return
-        fired["signal"] = "SIGINT"
+        if not fired:
+            fired["signal"] = "SIGINT"
         raise KeyboardInterrupt
 
     saved = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGHUP)}
@@ -139,7 +143,7 @@ def run_plan(
         manifest = _manifest(plan, stop)
         manifest["skipped"] = analysis.skipped
         write_json(rf.path / "manifest.json", manifest)
-        result = RunResult(rf.final, rf.final / csv.name, 0.0, to_s(stop - s.time.start))
+        result = RunResult(rf.shown, rf.shown / csv.name, 0.0, to_s(stop - s.time.start))
         result.skipped = list(analysis.skipped)
         error: BaseException | None = None
         with _stop_signals() as fired:
