@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from afp_cell.rss_geometry import RigidInertia
+from cosim.errors import CosimError
 
 
-class MandrelFitError(ValueError):
+class MandrelFitError(CosimError, ValueError):
     """The mandrel does not fit: it collides with the stage/platform or leaves the envelope."""
 
 

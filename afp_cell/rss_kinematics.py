@@ -17,9 +17,10 @@ import numpy as np
 
 from afp_cell.poses import euler_zyx_to_matrix, rot_z
 from afp_cell.rss_geometry import CRANK_LIMIT, RSSGeometry
+from cosim.errors import CosimError
 
 
-class ReachError(ValueError):
+class ReachError(CosimError, ValueError):
     """A pose or crank angle the robot cannot take; names the leg and the reason."""
 
     def __init__(self, leg: int, reason: str):

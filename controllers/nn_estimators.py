@@ -51,13 +51,15 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from cosim.errors import CosimError
+
 N_IN = 12
 N_OUT = 6
 GROUPS = ("W", "b", "c", "Wn")
 KINDS = {"drnn": (3, True), "rnn": (1, True), "rbf": (1, False)}  # layers, recurrent
 
 
-class NetworkConfigError(ValueError):
+class NetworkConfigError(CosimError, ValueError):
     """A bad network setting; `key` is its path under the controller's `build:` mapping."""
 
     def __init__(self, key: str, message: str):

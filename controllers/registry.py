@@ -13,7 +13,7 @@ from controllers.spec import StepFunction
 from cosim.errors import CosimError
 
 
-class UnknownControllerError(CosimError, KeyError):
+class UnknownControllerError(CosimError, LookupError):
     """No controller of that name is registered; the message lists the known names."""
 
     def __str__(self) -> str:

@@ -14,6 +14,9 @@ CosimError                 anything the toolkit raises on purpose
 +-- RunStopped             the run was stopped from outside (SIGINT, SIGTERM): `status` says how
 +-- BuildError             an FMU (or its C code) could not be generated, compiled or packed
 +-- LinkError              a link between partitions failed (lost peer, timeout)
++-- errors of the packages above the contract, on the same base: ReachError and
+    MandrelFitError (afp_cell), LockstepError (plant_exudyn), LayoutError, NetworkConfigError
+    and UnknownControllerError (controllers), PlanningError (planning)
 
 Any other exception escaping the toolkit is a bug, and the CLI shows its traceback as such.
 """

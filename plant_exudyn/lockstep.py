@@ -46,6 +46,8 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
+from cosim.errors import CosimError
+
 EXPLICIT_SOLVERS = {
     "RK44": exu.DynamicSolverType.RK44,
     "RK67": exu.DynamicSolverType.RK67,
@@ -64,7 +66,7 @@ is coordinates, velocities and accelerations only, so rollback is bit exact (gen
 with rho < 1 keeps unsaved algorithmic accelerations; index-2 lets positions drift)."""
 
 
-class LockstepError(RuntimeError):
+class LockstepError(CosimError, RuntimeError):
     """The Exudyn solver failed, or the stepper was used out of order."""
 
 

@@ -10,27 +10,35 @@ import time
 
 import pytest
 
-import cosim
 from cosim.errors import CosimError
 from cosim.execution import Execution
 from cosim.portnames import element_names, group_names, split_name
 from cosim.system import SystemStructure
 from tests.mock_units import MockUnit
 
-
-def cosim_modules():
-    for info in pkgutil.walk_packages(cosim.__path__, "cosim."):
-        try:
-            yield importlib.import_module(info.name)
-        except ImportError:  # an optional extra not installed here
-            continue
+TOOLKIT = ("afp_cell", "cosim", "controllers", "plant_exudyn", "fmus", "planning")
 
 
-def test_every_error_cosim_defines_derives_from_cosim_error():
+def toolkit_modules():
+    """Every module of every package of the toolkit (errors raised by plants, controllers and
+    the planner reach the CLI too, so they belong to the same tree)."""
+    for package in TOOLKIT:
+        root = importlib.import_module(package)
+        yield root
+        for info in pkgutil.walk_packages(root.__path__, f"{package}."):
+            try:
+                yield importlib.import_module(info.name)
+            except ImportError:  # an optional extra not installed here
+                continue
+
+
+def test_every_error_the_toolkit_defines_derives_from_cosim_error():
     outside = []
-    for module in cosim_modules():
+    for module in toolkit_modules():
         for name, cls in inspect.getmembers(module, inspect.isclass):
             if cls.__module__ != module.__name__ or not issubclass(cls, Exception):
+                continue
+            if issubclass(cls, Warning):  # warnings are not errors
                 continue
             if not issubclass(cls, CosimError):
                 outside.append(f"{module.__name__}.{name}")
