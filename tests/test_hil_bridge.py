@@ -14,7 +14,16 @@ import threading
 
 import can
 import pytest
-from hil_testlib import COMMAND, POSITION, STATUS, example, free_port, wait_until, write_yaml
+from hil_testlib import (
+    COMMAND,
+    EXAMPLES,
+    POSITION,
+    STATUS,
+    example,
+    free_port,
+    wait_until,
+    write_yaml,
+)
 
 from cosim.cli import main
 from cosim.hil import codecs as c
@@ -75,6 +84,20 @@ def test_bad_bridge_file_is_rejected_with_every_key_path(tmp_path, capsys):
     assert len(e.value.problems) == 6
     assert main(["bridge", str(path), "--check"]) == 1
     assert "can.interface" in capsys.readouterr().err
+
+
+def test_bridge_file_is_read_as_strictly_as_a_scenario(tmp_path):
+    """The bridge file goes through the scenario loader's bounded reader: a duplicate key (plain
+    YAML keeps the last silently) and a self-referencing alias are errors with their line."""
+    text = (EXAMPLES / "bridge_remote.yaml").read_text()
+    duplicated = tmp_path / "twice.yaml"
+    duplicated.write_text(text + "status_key: afp-cosim/hil/other\n" * 2)
+    with pytest.raises(BridgeFileError, match="duplicate key 'status_key'"):
+        load_bridge(duplicated)
+    looped = tmp_path / "loop.yaml"
+    looped.write_text("routes: &r {a: *r}\n")
+    with pytest.raises(BridgeFileError, match="alias"):
+        load_bridge(looped)
 
 
 def _collect(session, key: str, n_values: int):

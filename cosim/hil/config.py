@@ -13,11 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
-from cosim.errors import Problem
+from cosim.errors import ScenarioError
 from cosim.hil.errors import BridgeFileError
 from cosim.hil.routes import CODECS
+from cosim.scenario.loader import read_yaml
 from cosim.scenario.schema import Duration
 from cosim.scenario.strict import Problems, convert
 
@@ -75,15 +74,21 @@ class BridgeConfig:
     base: Path = Path(".")  # folder of the bridge file (relative dbc paths)
 
 
+def read_config(path: Path, schema: Any, problems: Problems) -> Any:
+    """A bridge or ECU file converted to `schema`, read by the scenario loader's bounded YAML
+    reader (size, nesting, aliases, duplicate keys); None with the problems added if invalid."""
+    try:
+        data = read_yaml(path)
+    except ScenarioError as e:
+        raise BridgeFileError(e.problems) from None
+    return convert(schema, data, "", problems)
+
+
 def load_bridge(path: str | Path) -> BridgeConfig:
     """Read and check a bridge file; BridgeFileError with every problem found."""
     path = Path(path)
     problems = Problems(str(path))
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise BridgeFileError([Problem(str(path), "", f"cannot read: {e}")]) from e
-    cfg = convert(BridgeConfig, data, "", problems)
+    cfg = read_config(path, BridgeConfig, problems)
     if cfg is not None:
         cfg.base = path.parent
         check_bridge(cfg, problems)

@@ -24,16 +24,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
-from cosim.errors import Problem
 from cosim.hil import codecs as c
-from cosim.hil.config import _check_can, _check_id
+from cosim.hil.config import _check_can, _check_id, read_config
 from cosim.hil.drive import Drive, DriveParams
 from cosim.hil.errors import BridgeFileError, FrameError
 from cosim.hil.health import RollingCounter
 from cosim.scenario.schema import Duration
-from cosim.scenario.strict import Problems, convert
+from cosim.scenario.strict import Problems
 
 log = logging.getLogger("cosim.hil.ecu")
 
@@ -66,11 +63,7 @@ class EcuConfig:
 def load_ecu(path: str | Path) -> EcuConfig:
     path = Path(path)
     problems = Problems(str(path))
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise BridgeFileError([Problem(str(path), "", f"cannot read: {e}")]) from e
-    cfg = convert(EcuConfig, data, "", problems)
+    cfg = read_config(path, EcuConfig, problems)
     if cfg is not None:
         _check_can(cfg.can, problems)
         for name in ("command", "feedback", "heartbeat", "bridge_heartbeat"):
