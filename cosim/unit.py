@@ -58,19 +58,26 @@ from cosim.errors import PortError
 
 @dataclass(frozen=True)
 class Port:
-    """A named vector port (`tau[6]`). `unit` is an SI symbol ('rad', 'N.m'); '' = none."""
+    """A named vector port (`tau[6]`). `unit` is an SI symbol ('rad', 'N.m'); '' = none.
+
+    `dtype` is the NumPy name of the element type the port's values carry ("float64" unless
+    said otherwise; FMU variables of other FMI types use "int32", "int64", "uint8", "bool", ...).
+    Values keep that type through the master and the recorder, so an Int64 is never rounded
+    through a float.
+    """
 
     name: str
     size: int = 1
     unit: str = ""
     description: str = ""
-    start: tuple[float, ...] = ()
+    start: tuple[Any, ...] = ()
+    dtype: str = "float64"
 
     def start_value(self) -> np.ndarray:
-        """The start value as a float64 vector of `size` (zeros if none given)."""
+        """The start value as a vector of `size` in the port's dtype (zeros if none given)."""
         if not self.start:
-            return np.zeros(self.size)
-        value = np.asarray(self.start, dtype=float)
+            return np.zeros(self.size, dtype=self.dtype)
+        value = np.asarray(self.start, dtype=self.dtype)
         return np.broadcast_to(value, (self.size,)).copy()
 
 
