@@ -5,7 +5,8 @@ handler returning the exit code. Adding a verb is adding one entry; adding a run
 line in `_run_arguments` (read by `_run` and the functions it calls).
 
 Exit codes: 0 ok; 1 the scenario or the run failed (one line says why); 2 a usage mistake
-(one line); 130 interrupted (SIGINT), 143 terminated (SIGTERM). The CLI catches only the
+(one line); 130 interrupted by SIGINT, 143 interrupted by SIGTERM or SIGHUP (a run a model
+asked to end early, `terminated`, is a normal end: 0). The CLI catches only the
 toolkit's own errors (CosimError); anything else is a bug and shows its traceback.
 `--debug` shows the traceback of the toolkit's errors too.
 """
@@ -35,7 +36,7 @@ EXAMPLES = """examples:
 """
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
-EXIT_STOPPED = {"interrupted": 130, "terminated": 143}
+EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 143}
 
 
 @dataclass(frozen=True)
@@ -375,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"{e}: the results written so far are in the results folder", file=sys.stderr)
-        return EXIT_STOPPED.get(e.status, EXIT_FAILED)
+        return EXIT_SIGNAL.get(e.signal_name, EXIT_FAILED)
     except UsageError as e:
         if args.debug:
             raise
@@ -390,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print("interrupted", file=sys.stderr)
-        return EXIT_STOPPED["interrupted"]
+        return EXIT_SIGNAL["SIGINT"]
 
 
 if __name__ == "__main__":

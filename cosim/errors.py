@@ -11,7 +11,8 @@ CosimError                 anything the toolkit raises on purpose
 |   +-- RecorderError      the results could not be written (disk full, file size limit)
 +-- AnalysisError          a completed run's metrics or plots could not be made
 +-- ResultsError           the results folder is unusable (locked by another run, unsafe name)
-+-- RunStopped             the run was stopped from outside (SIGINT, SIGTERM): `status` says how
++-- RunStopped             the run was stopped from outside (SIGINT, SIGTERM): `signal` says how
++-- StopRequested          (cosim.unit) not a failure: a model asks the run to end (`terminated`)
 +-- BuildError             an FMU (or its C code) could not be generated, compiled or packed
 +-- LinkError              a link between partitions failed (lost peer, timeout)
 +-- errors of the packages above the contract, on the same base: ReachError and
@@ -117,8 +118,9 @@ class ResultsError(CosimError):
 
 
 class RunStopped(CosimError):
-    """The run was stopped from outside. `status` is the manifest's final state for it:
-    'interrupted' (SIGINT, Ctrl-C) or 'terminated' (SIGTERM, SIGHUP)."""
+    """The run was stopped from outside by a signal. `status` is the manifest's final state
+    for it, 'interrupted' (its `signal` field: SIGINT, SIGTERM or SIGHUP); `terminated` is
+    kept for a model that asked to stop (cosim.unit.StopRequested), which is no error."""
 
     def __init__(self, status: str, signal_name: str):
         self.status = status

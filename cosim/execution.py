@@ -7,6 +7,10 @@ multi-rate Gauss-Seidel scheduler by default); the execution drives it from star
     the stop -> the stop instant: feedthrough units evaluated AT the stop, observers see it ->
     every unit ended, every observer finished (also after a failure or an interrupt).
 
+A unit that asks the run to end (cosim.unit.StopRequested) makes its instant the stop
+instant: the algorithm finishes that instant as a stop, the observers see it, and the run ends
+normally with `terminated_by` (cosim.unit.EarlyStop) saying who, when and why.
+
 Rows are consistent: every value an observer reads at t is the value valid at t, for every
 unit, the stop instant included. Error policy: a unit that raises stops the run with a UnitError
 naming it, the time and the cause; an observer that raises stops it with an ObserverError naming
@@ -26,6 +30,7 @@ from cosim.algorithms.gauss_seidel import GaussSeidel
 from cosim.errors import CosimError, ObserverError, UnitError, WiringError
 from cosim.system import SystemStructure
 from cosim.time import to_s
+from cosim.unit import EarlyStop
 
 
 class Observer(Protocol):
@@ -71,6 +76,8 @@ class Execution:
         self.now_ns = start_ns
         self._next_ns = start_ns
         self._stopped = False
+        self.terminated_by: EarlyStop | None = None
+        self._planned_stop_ns = stop_ns
         self._started: list[Observer] = []
         self.setup_wall_s = 0.0  # wall time of initialisation (FMU builds, unit setup, start)
         self.run_wall_s = 0.0  # wall time of the stepping alone: the real-time factor's base
@@ -112,16 +119,25 @@ class Execution:
         """Step every instant before t_ns (and the stop instant if t_ns is the stop)."""
         algorithm, t = self.algorithm, self._next_ns
         end = min(t_ns, self.stop_ns)
-        while t < end:
+        while t < end and not self._stopped:
             self.now_ns = t
             algorithm.step(t)
-            self._observe(t)
+            self._observe_step(t)
             t = self._next_ns = algorithm.next_time()
         if t_ns >= self.stop_ns and not self._stopped:
             self.now_ns = self.stop_ns
             algorithm.step(self.stop_ns, final=True)
-            self._observe(self.stop_ns)
+            self._observe_step(self.stop_ns)
             self._stopped = True
+
+    def _observe_step(self, t: int) -> None:
+        """Observers see instant t; a stop a unit asked for at t makes t the stop instant
+        (`stop_ns` becomes t before the observers see it: they treat it as the stop)."""
+        if self.algorithm.stop_request is not None and self.terminated_by is None:
+            self.terminated_by = self.algorithm.stop_request
+            self.stop_ns = t
+            self._stopped = True
+        self._observe(t)
 
     def close(self, error: BaseException | None = None) -> None:
         """End every unit, finish every started observer; an observer's failure to finish
@@ -161,6 +177,8 @@ class Execution:
         """Back to a snapshot of this execution; stepping continues from there."""
         self.now_ns, self._next_ns, inner = state
         self._stopped = False
+        self.terminated_by = None
+        self.stop_ns = self._planned_stop_ns
         self.algorithm.restore_state(inner)
 
     def fail(self, unit: str, cause: str) -> None:

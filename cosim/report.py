@@ -95,16 +95,22 @@ class AnalysisPlan:
         if problems:
             raise ScenarioError(problems)
         stop_s = to_s(stop_ns if stop_ns is not None else s.time.stop)
-        keep_m = [m for m in metrics if m.start < stop_s]
-        keep_p = [p for p in plots if p.start < stop_s]
+        return cls(s.description or s.name, metrics, plots).until(stop_s)
+
+    def until(self, stop_s: float, stop: str = "stop") -> AnalysisPlan:
+        """This analysis for a run that stops at stop_s (`stop`: how it is named in the
+        notes): what starts at or after it is skipped, and says so."""
+        keep_m = [m for m in self.metrics if m.start < stop_s]
+        keep_p = [p for p in self.plots if p.start < stop_s]
+        given = (("metric", self.metrics, keep_m), ("plot", self.plots, keep_p))
         skipped = [
             f"{what} {x.name!r} skipped: its window starts at {x.start:g} s, not before the "
-            f"stop at {stop_s:g} s"
-            for what, given, kept in (("metric", metrics, keep_m), ("plot", plots, keep_p))
-            for x in given
+            f"{stop} at {stop_s:g} s"
+            for what, every, kept in given
+            for x in every
             if x not in kept
         ]
-        return cls(s.description or s.name, keep_m, keep_p, skipped)
+        return AnalysisPlan(self.title, keep_m, keep_p, [*self.skipped, *skipped])
 
     def run(self, csv: Path, folder: Path, manifest: dict[str, Any], result: Any) -> None:
         """Analyse a finished run; AnalysisError (recorded in the manifest) if that fails."""

@@ -7,9 +7,11 @@ results/<name>/
     *.png            the scenario's plots
 
 The folder is fresh per run and swapped in when the run ends (cosim.results_folder); the
-manifest always ends in a final state: `completed`, `failed`, `interrupted` (SIGINT),
-`terminated` (SIGTERM, SIGHUP) or `peer_lost` (a link to another partition), and `killed` for a
-run found unfinished by the next one. The real-time factor is that of the simulation alone;
+manifest always ends in a final state: `completed`; `terminated` (a model asked the run to end
+early, cosim.unit.StopRequested: `terminated_by` names the unit, the instant and the reason;
+the results are analysed as for a completed run, exit code 0); `failed`; `interrupted` by a
+signal (`signal`: SIGINT, SIGTERM or SIGHUP); `peer_lost` (a link to another partition); and
+`killed` for a run found unfinished by the next one. The real-time factor is that of the simulation alone;
 the setup (FMU builds, unit start) is timed apart.
 """
 
@@ -154,7 +156,10 @@ def run_plan(
                 finally:
                     result.setup_s, result.wall_s = execution.setup_wall_s, execution.run_wall_s
                     manifest.update(_timings(result, execution, recorder, t0))
-                manifest["status"] = "completed"
+                manifest.update(_end_state(execution))
+                if execution.terminated_by is not None:
+                    analysis = analysis.until(to_s(execution.terminated_by.t_ns), "early stop")
+                    manifest["skipped"] = result.skipped = list(analysis.skipped)
                 analysis.run(csv, rf.path, manifest, result)
             except BaseException as e:  # every way out ends in a final state
                 error = e
@@ -173,7 +178,7 @@ def run_plan(
                 rf.publish()
     if error is not None:
         if isinstance(error, KeyboardInterrupt | _Terminate):
-            raise RunStopped(manifest["status"], fired.get("signal", "SIGINT")) from None
+            raise RunStopped(manifest["status"], manifest["signal"]) from None
         raise error
     return result
 
@@ -199,12 +204,22 @@ def _timings(result: RunResult, execution: Execution, recorder: CsvRecorder, t0:
     }
 
 
+def _end_state(execution: Execution) -> dict:
+    """Manifest fields of a run that reached its end: the stop, or a stop a model asked for."""
+    stop = execution.terminated_by
+    if stop is None:
+        return {"status": "completed"}
+    by = {"unit": stop.unit, "time_s": to_s(stop.t_ns), "reason": stop.reason}
+    if stop.completed_ns != stop.t_ns:
+        by["completed_to_s"] = to_s(stop.completed_ns)  # the requesting step's end
+    return {"status": "terminated", "terminated_by": by}
+
+
 def _final_state(e: BaseException, fired: dict) -> dict:
     """Manifest fields of a run that did not complete."""
-    if isinstance(e, KeyboardInterrupt):
-        return {"status": "interrupted", "error": "interrupted (SIGINT)"}
-    if isinstance(e, _Terminate) or fired.get("signal") in ("SIGTERM", "SIGHUP"):
-        return {"status": "terminated", "error": f"terminated by {fired.get('signal')}"}
+    if isinstance(e, KeyboardInterrupt | _Terminate) or "signal" in fired:
+        name = fired.get("signal", "SIGINT")
+        return {"status": "interrupted", "signal": name, "error": f"interrupted by {name}"}
     if isinstance(e, LinkError):
         return {"status": "peer_lost", "error": str(e)}
     if isinstance(e, CosimError):

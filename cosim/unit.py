@@ -35,9 +35,19 @@ a unit without feedthrough never steps past the stop: if its period does not div
 its last step is shorter and ends at the stop, unless `fixed_step` says it cannot (then the
 run is refused before it starts).
 
-Failure contract: any exception raised by a unit method makes the unit broken. The master wraps
-it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit (end must not
-raise), and keeps what was recorded. `get_outputs` must return arrays the caller may keep: the
+Early stop: a model that asks the whole run to end (an FMU that terminates, an event with
+`action: stop`) raises `StopRequested(reason, at_ns)` from do_step(t, dt): the step completed
+(up to at_ns, t <= at_ns <= t + dt; default t + dt) and its outputs are valid as after any
+step. This is not a failure: the master reads the unit's outputs, finishes the instant t as
+it finishes the stop instant (the feedthrough units still due at t step, nothing advances past
+t), so the last row holds every unit at t by the one read rule, like every other row; then it
+calls `end()` on every unit, analyses the results, and the run ends `terminated` naming the
+unit, the instant and the reason. The unit is not stepped again. Raised from any other method,
+or with at_ns outside [t, t + dt], it is a failure like any other exception.
+
+Failure contract: any other exception raised by a unit method makes the unit broken. The
+master wraps it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit
+(end must not raise), and keeps what was recorded. `get_outputs` must return arrays the caller may keep: the
 unit must not mutate them afterwards (return copies or fresh arrays).
 
 State (optional): `save_state()` returns an opaque snapshot, `restore_state(s)` returns the unit
@@ -53,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.errors import PortError
+from cosim.errors import CosimError, PortError
 
 
 @dataclass(frozen=True)
@@ -109,6 +119,29 @@ def _find(ports: tuple[Port, ...], name: str, what: str) -> Port:
             return p
     known = ", ".join(p.name for p in ports) or "none"
     raise PortError(f"no {what} named {name!r} (known: {known})")
+
+
+class StopRequested(CosimError):
+    """Raised by `do_step` when the model asks the whole run to end (module docstring: Early
+    stop). `at_ns`: the step completed up to this time (None: to t + dt). A CosimError so that
+    it stays inside the toolkit's tree, but not a failure: the master turns it into the
+    `terminated` final state, never into a UnitError."""
+
+    def __init__(self, reason: str, at_ns: int | None = None):
+        self.reason = reason
+        self.at_ns = at_ns
+        super().__init__(reason)
+
+
+@dataclass(frozen=True)
+class EarlyStop:
+    """Who stopped the run, at which instant (the last row), why; `completed_ns`: the time the
+    requesting unit's step had reached (at_ns)."""
+
+    unit: str
+    t_ns: int
+    reason: str
+    completed_ns: int
 
 
 class Unit(ABC):

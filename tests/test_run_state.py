@@ -56,11 +56,11 @@ def start_long_run(tmp_path: Path, out: Path) -> subprocess.Popen:
 
 
 @pytest.mark.parametrize(
-    ("sig", "status", "code"),
-    [(signal.SIGTERM, "terminated", 143), (signal.SIGINT, "interrupted", 130)],
+    ("sig", "name", "code"),
+    [(signal.SIGTERM, "SIGTERM", 143), (signal.SIGINT, "SIGINT", 130)],
 )
 def test_a_signal_ends_the_run_in_a_final_state_and_keeps_the_previous_result(
-    tmp_path, sig, status, code
+    tmp_path, sig, name, code
 ):
     out = tmp_path / "out"
     run_plan(plan_scenario(scenario(tmp_path)), out, progress=False)
@@ -69,8 +69,9 @@ def test_a_signal_ends_the_run_in_a_final_state_and_keeps_the_previous_result(
     proc.send_signal(sig)
     _, err = proc.communicate()
     assert proc.returncode == code
-    assert err.strip().splitlines()[-1].startswith(status)
-    assert manifest(out)["status"] == status
+    assert err.strip().splitlines()[-1].startswith(f"interrupted by {name}")
+    m = manifest(out)  # `terminated` is kept for a model asking to stop (tests/test_early_stop)
+    assert (m["status"], m["signal"]) == ("interrupted", name)
     text = (out / "timeseries.csv").read_text()
     assert text.endswith("\n") and len(read_csv(out / "timeseries.csv")) > 10
     assert manifest(out.with_name("out.prev"))["status"] == "completed"  # the previous result

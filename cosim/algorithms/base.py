@@ -10,6 +10,9 @@ state and decides who steps when and what each unit reads. The call sequence::
     algo.step(stop, final=True)             evaluate what is valid at the stop instant
     algo.end()                              end every unit that was set up (never raises)
 
+After a step, `stop_request` (cosim.unit.EarlyStop) set means a unit asked the run to end:
+that instant was finished as a stop instant and nothing steps again.
+
 `value(unit, port, t)` is the read rule: the value of an output valid at instant t. The same
 rule feeds the units' inputs and the observers, so a recorded row and the inputs a unit saw at
 that instant always agree. A failure inside a unit call is raised as UnitError naming it.
@@ -25,10 +28,13 @@ from typing import Any
 import numpy as np
 
 from cosim.system import Connection, UnitEntry
+from cosim.unit import EarlyStop
 
 
 class Algorithm(ABC):
     """Steps a set of units on one integer-nanosecond timeline (see the module docstring)."""
+
+    stop_request: EarlyStop | None = None
 
     @abstractmethod
     def add_unit(self, name: str, entry: UnitEntry) -> None:

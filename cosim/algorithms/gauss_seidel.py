@@ -20,6 +20,10 @@ initial acceleration); it starts from its initial inputs and sees the value at i
 A source that has not started when a reader does (a `delay` back up the order) leaves the
 start value.
 
+An early stop (a unit raising cosim.unit.StopRequested from do_step at t) makes t the stop
+instant: the requester's outputs are read as after any step, the units still due at t step as
+at a stop (feedthrough only), `stop_request` says who, when and why, and nothing steps again.
+
 At the stop instant only feedthrough units due then step (their values AT the stop). A unit
 without feedthrough never steps past the stop: when its period does not divide the run, its
 last step is shortened to end at the stop; a unit that declares `fixed_step` cannot, and such
@@ -39,6 +43,7 @@ from cosim.algorithms.ordering import step_order
 from cosim.errors import LinkError, RunStopped, UnitError
 from cosim.system import Connection, SystemStructure, UnitEntry
 from cosim.time import MAX_NS, format_ns, to_s
+from cosim.unit import EarlyStop, StopRequested
 
 # raised through as they are: a unit of a partition failed, the link to it, a stop request
 _PASS = (UnitError, LinkError, RunStopped)
@@ -81,6 +86,7 @@ class GaussSeidel(Algorithm):
         self.start_ns = 0
         self.stop_ns: int | None = None
         self._stop = MAX_NS
+        self.stop_request: EarlyStop | None = None
 
     # -- building ------------------------------------------------------------------------
     def add_unit(self, name: str, entry: UnitEntry) -> None:
@@ -174,7 +180,8 @@ class GaussSeidel(Algorithm):
         slot = None
         try:
             for slot in self._order:
-                if slot.next_ns == t_ns and (not final or slot.feedthrough):
+                stopping = final or self.stop_request is not None
+                if slot.next_ns == t_ns and (not stopping or slot.feedthrough):
                     self._step(slot, t_ns)
         except _PASS:
             raise
@@ -189,12 +196,23 @@ class GaussSeidel(Algorithm):
         dt = slot.period_ns
         if t + dt > self._stop and not slot.feedthrough:
             dt = self._stop - t  # the last step ends at the stop (module docstring)
-        unit.do_step(t, dt)
+        end = t + dt
+        try:
+            unit.do_step(t, dt)
+        except StopRequested as request:
+            end = t + dt if request.at_ns is None else request.at_ns
+            if not t <= end <= t + dt:
+                raise UnitError(
+                    slot.name, to_s(t), f"asked to stop at {format_ns(end)}, outside its step "
+                    f"{format_ns(t)} .. {format_ns(t + dt)}"
+                ) from None
+            if self.stop_request is None:  # the first request at t names the stop
+                self.stop_request = EarlyStop(slot.name, t, request.reason, end)
         slot.prev_outputs = slot.outputs
         slot.outputs = unit.get_outputs()
-        slot.out_time = t if slot.feedthrough else t + dt
+        slot.out_time = t if slot.feedthrough else end
         slot.steps += 1
-        slot.next_ns = t + dt
+        slot.next_ns = end if self.stop_request is None else MAX_NS
 
     def value(self, unit: str, port: str, t_ns: int) -> np.ndarray:
         return self._slots[unit].read(port, t_ns, False)
@@ -226,6 +244,7 @@ class GaussSeidel(Algorithm):
 
     def restore_state(self, state: Any) -> None:
         units, book = state
+        self.stop_request = None
         for name, unit_state in units.items():
             self._slots[name].entry.unit.restore_state(unit_state)
         for name, (next_ns, outputs, out_time, prev, steps) in book.items():

@@ -7,6 +7,9 @@
         period: 34.483 ms                            # the 29 Hz grid (default time.step)
       late_start:
         at: 2 s                                      # raised at the first instant >= 2 s
+      done:
+        when: traj.done >= 1
+        action: stop                                 # the run ends at that instant
 
 Each event becomes a built-in unit of that name (cosim.units.events.EventUnit) whose latched
 outputs `raised` (0, then 1 from the raising instant on) and `at` (the raising time in s) are
@@ -14,6 +17,9 @@ ordinary signals: they connect to a `start` input (`branch2.raised -> traj.start
 partitions like any other signal, and are recorded. Why a unit and not a side channel: the
 master already delivers a unit's value at the exact instant to every reader, in one process or
 across the link, so an event needs no machinery of its own and no wall clock.
+
+`action: stop` ends the run at the raising instant: it is that run's last instant (final
+state `terminated`, the event named in the manifest; see cosim.unit, early stop).
 
 Conditions are a small expression language parsed with Python's `ast` (nothing is eval'ed):
 signals `unit.port`, components `unit.port[i]` and slices `[i:j]` (0-based, as Python),
@@ -44,6 +50,7 @@ class EventConfig:
     )
     period: Duration | None = None  # instants at which it is evaluated (default time.step)
     constants: dict[str, Value] = field(default_factory=dict)  # names used in `when`
+    action: str | None = None  # "stop": the run ends at the raising instant
 
 
 Env = dict[str, np.ndarray]
@@ -56,6 +63,9 @@ _FUNCS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
 }
 _BIN = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.divide}
 _CMP = {ast.Lt: np.less, ast.LtE: np.less_equal, ast.Gt: np.greater, ast.GtE: np.greater_equal}
+
+
+ACTIONS = (None, "stop")
 
 
 class ConditionError(CosimError, ValueError):
@@ -188,9 +198,11 @@ def add_events(system: SystemStructure, s: Scenario, problems: Problems) -> None
         if period <= 0:
             problems.add(f"{where}.period", "must be > 0")
             continue
-        unit = EventUnit(
-            name, cond, cfg.at, {ref: sizes[ref] for ref in (cond.signals if cond else [])}
-        )
+        if cfg.action not in ACTIONS:
+            problems.add(f"{where}.action", f"expected one of {', '.join(ACTIONS[1:])}")
+            continue
+        reads = {ref: sizes[ref] for ref in (cond.signals if cond else [])}
+        unit = EventUnit(name, cond, cfg.at, reads, stop=cfg.action == "stop")
         system.add(unit, period)
         sizes.update({(name, "raised"): 1, (name, "at"): 1})  # later events may read this one
         for src, port in cond.signals if cond else []:

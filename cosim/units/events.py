@@ -5,6 +5,10 @@ outputs are the values AT t, from the inputs at t, so a reader at t (a `start` i
 another computer) sees the event at the very instant it was raised. Once raised it stays
 raised: an event is an instant, not a level that could chatter.
 
+With `stop`, the event also ends the run at the raising instant: do_step raises
+cosim.unit.StopRequested, the master finishes that instant and the run ends `terminated`
+naming this event.
+
 Lifecycle as every unit (cosim.unit). `raised_ns` is the raising instant (None before), for
 the manifest.
 """
@@ -15,7 +19,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from cosim.unit import Port, Unit, UnitDescription
+from cosim.unit import Port, StopRequested, Unit, UnitDescription
 
 
 def input_name(unit: str, port: str) -> str:
@@ -26,11 +30,14 @@ def input_name(unit: str, port: str) -> str:
 class EventUnit(Unit):
     """Outputs `raised` (0 or 1) and `at` (raising time in s, 0 before)."""
 
-    def __init__(self, name: str, condition, at_ns: int | None, sizes: dict):
+    def __init__(
+        self, name: str, condition, at_ns: int | None, sizes: dict, stop: bool = False
+    ):
         super().__init__(name)
         self.condition = condition
         self.at_ns = at_ns
         self.sizes = sizes
+        self.stop = stop
         self.raised_ns: int | None = None
         self._env: dict[str, np.ndarray] = {}
 
@@ -46,7 +53,11 @@ class EventUnit(Unit):
             ),
             feedthrough=True,
             kind="event",
-            info={"when": self.condition.text if self.condition else None, "at_ns": self.at_ns},
+            info={
+                "when": self.condition.text if self.condition else None,
+                "at_ns": self.at_ns,
+                "stop": self.stop,
+            },
         )
 
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
@@ -61,6 +72,11 @@ class EventUnit(Unit):
             return
         if self.condition is None or self.condition.test(self._env):
             self.raised_ns = t_ns
+            if self.stop:
+                raise StopRequested(f"event {self.name} ({self._what()})", at_ns=t_ns)
+
+    def _what(self) -> str:
+        return self.condition.text if self.condition else f"at {self.at_ns / 1e9:g} s"
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         if self.raised_ns is None:
