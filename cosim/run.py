@@ -11,8 +11,8 @@ manifest always ends in a final state: `completed`; `terminated` (a model asked 
 early, cosim.unit.StopRequested: `terminated_by` names the unit, the instant and the reason;
 the results are analysed as for a completed run, exit code 0); `failed`; `interrupted` by a
 signal (`signal`: SIGINT, SIGTERM or SIGHUP); `peer_lost` (a link to another partition); and
-`killed` for a run found unfinished by the next one. The real-time factor is that of the simulation alone;
-the setup (FMU builds, unit start) is timed apart.
+`killed` for a run found unfinished by the next one. The real-time factor is that of the
+simulation alone; the setup (FMU builds, unit start) is timed apart.
 """
 
 from __future__ import annotations

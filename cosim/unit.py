@@ -47,8 +47,8 @@ or with at_ns outside [t, t + dt], it is a failure like any other exception.
 
 Failure contract: any other exception raised by a unit method makes the unit broken. The
 master wraps it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit
-(end must not raise), and keeps what was recorded. `get_outputs` must return arrays the caller may keep: the
-unit must not mutate them afterwards (return copies or fresh arrays).
+(end must not raise), and keeps what was recorded. `get_outputs` must return arrays the
+caller may keep: the unit must not mutate them afterwards (return copies or fresh arrays).
 
 State (optional): `save_state()` returns an opaque snapshot, `restore_state(s)` returns the unit
 to it (FMI get/set FMU state, Exudyn Get/SetSystemState); `supports_state` says whether it works.

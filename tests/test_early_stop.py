@@ -38,6 +38,10 @@ class Stopping(MockUnit):
             raise StopRequested("model finished", at_ns=at)
 
 
+def _time_plus_inputs(t, u):
+    return {"y": np.array([t + sum(v[0] for v in u.values())])}
+
+
 def chain(requester: str, at_ns=None):
     """src (feedthrough, 2 ms) -> plant (no feedthrough, 3 ms) -> ctrl (feedthrough, 1 ms).
 
@@ -51,12 +55,14 @@ def chain(requester: str, at_ns=None):
     for name, kw in kinds.items():
         cls = Stopping if name == requester else MockUnit
         extra = {"stop_at": 0.006, "at_ns": at_ns} if name == requester else {}
-        fn = (lambda t, u: {"y": np.array([t + sum(v[0] for v in u.values())])})
-        units[name] = cls(name, fn=fn, **kw, **extra)
+        units[name] = cls(name, fn=_time_plus_inputs, **kw, **extra)
     system = SystemStructure()
     for name, period in (("src", 2), ("plant", 3), ("ctrl", 1)):
         system.add(units[name], period * MS)
-    system.connections += [Connection("src", "y", "plant", "u"), Connection("plant", "y", "ctrl", "x")]
+    system.connections += [
+        Connection("src", "y", "plant", "u"),
+        Connection("plant", "y", "ctrl", "x"),
+    ]
     return system, units
 
 
@@ -72,7 +78,8 @@ def run_chain(tmp_path: Path, requester: str, at_ns=None):
 def test_a_feedthrough_unit_ends_the_run_at_its_instant_and_the_instant_is_finished(tmp_path):
     ex, units, rec = run_chain(tmp_path, "src")
     stop = ex.terminated_by
-    assert stop is not None and (stop.unit, stop.t_ns, stop.reason) == ("src", 6 * MS, "model finished")
+    assert stop is not None
+    assert (stop.unit, stop.t_ns, stop.reason) == ("src", 6 * MS, "model finished")
     assert stop.completed_ns == 8 * MS  # default: the step's end, t + dt
     # the instant 6 ms is finished as a stop: ctrl (feedthrough, after src) still steps at 6 ms;
     # the plant is due at 6 ms but never steps past the stop
@@ -93,6 +100,7 @@ def test_a_feedthrough_unit_ends_the_run_at_its_instant_and_the_instant_is_finis
 def test_a_plant_asking_to_stop_mid_step_ends_the_run_at_its_instant(tmp_path):
     ex, units, rec = run_chain(tmp_path, "plant", at_ns=lambda t, dt: t + dt // 3)
     stop = ex.terminated_by
+    assert stop is not None
     assert (stop.unit, stop.t_ns, stop.completed_ns) == ("plant", 6 * MS, 7 * MS)
     assert rec.time[-1] == pytest.approx(0.006)
     # every feedthrough unit due at 6 ms stepped before the plant (step order): the row holds

@@ -203,8 +203,10 @@ class GaussSeidel(Algorithm):
             end = t + dt if request.at_ns is None else request.at_ns
             if not t <= end <= t + dt:
                 raise UnitError(
-                    slot.name, to_s(t), f"asked to stop at {format_ns(end)}, outside its step "
-                    f"{format_ns(t)} .. {format_ns(t + dt)}"
+                    slot.name,
+                    to_s(t),
+                    f"asked to stop at {format_ns(end)}, outside its step "
+                    f"{format_ns(t)} .. {format_ns(t + dt)}",
                 ) from None
             if self.stop_request is None:  # the first request at t names the stop
                 self.stop_request = EarlyStop(slot.name, t, request.reason, end)

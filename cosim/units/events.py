@@ -30,9 +30,7 @@ def input_name(unit: str, port: str) -> str:
 class EventUnit(Unit):
     """Outputs `raised` (0 or 1) and `at` (raising time in s, 0 before)."""
 
-    def __init__(
-        self, name: str, condition, at_ns: int | None, sizes: dict, stop: bool = False
-    ):
+    def __init__(self, name: str, condition, at_ns: int | None, sizes: dict, stop: bool = False):
         super().__init__(name)
         self.condition = condition
         self.at_ns = at_ns
@@ -76,7 +74,7 @@ class EventUnit(Unit):
                 raise StopRequested(f"event {self.name} ({self._what()})", at_ns=t_ns)
 
     def _what(self) -> str:
-        return self.condition.text if self.condition else f"at {self.at_ns / 1e9:g} s"
+        return self.condition.text if self.condition else f"at {(self.at_ns or 0) / 1e9:g} s"
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         if self.raised_ns is None:
