@@ -17,8 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
@@ -33,17 +31,12 @@ from cosim.hil import codecs as c
 from cosim.hil.client import DriveClient
 from cosim.hil.codecs import Sample
 from cosim.hil.dbc import DbcCodec
+from cosim.hil.launch import HilProcesses
 from cosim.hil.zenoh_io import from_wire, open_session, stream_publisher, to_wire
 from cosim.links import wire
 
 ROOT = Path(__file__).resolve().parent.parent
 POSE = (0.1, -0.2, 0.3, 0.01, -0.02, 0.03)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def codec_costs() -> None:
@@ -82,94 +75,32 @@ def codec_costs() -> None:
         print(f"  {name:22s} {a:8.2f} us {b:8.2f} us")
 
 
-class Cell:
-    """Hub, bridge and ECU as child processes; always stopped by close()."""
-
-    def __init__(self, folder: Path, pose_routes: bool):
-        self.hub_port, self.z_port = free_port(), free_port()
-        self.bus = {
-            "interface": "remote",
-            "channel": f"ws://127.0.0.1:{self.hub_port}/",
-            "fd": True,
+def cell(folder: Path, pose_routes: bool) -> HilProcesses:
+    """Hub, bridge and ECU (lockstep: it answers each command at once), not yet started."""
+    bridge = yaml.safe_load((ROOT / "scenarios/hil/bridge_remote.yaml").read_text())
+    if pose_routes:
+        bridge["routes"]["pose_out"] = {
+            "key": "bench/pose_out",
+            "can_id": 0x100,
+            "direction": "to_can",
+            "codec": "pose_fd",
+            "period": "2 ms",
+            "timeout": "1 s",
         }
-        bridge = yaml.safe_load((ROOT / "scenarios/hil/bridge_remote.yaml").read_text())
-        bridge.update(can=self.bus, zenoh={"listen": [f"tcp/127.0.0.1:{self.z_port}"]})
-        if pose_routes:
-            bridge["routes"]["pose_out"] = {
-                "key": "bench/pose_out",
-                "can_id": 0x100,
-                "direction": "to_can",
-                "codec": "pose_fd",
-                "period": "2 ms",
-                "timeout": "1 s",
-            }
-            bridge["routes"]["pose_in"] = {
-                "key": "bench/pose_in",
-                "can_id": 0x110,
-                "direction": "from_can",
-                "codec": "pose_classic",
-                "period": "2 ms",
-                "timeout": "1 s",
-            }
-        ecu = yaml.safe_load((ROOT / "scenarios/hil/ecu_stage.yaml").read_text())
-        ecu.update(can=self.bus, mode="lockstep")
-        (folder / "bridge.yaml").write_text(yaml.safe_dump(bridge))
-        (folder / "ecu.yaml").write_text(yaml.safe_dump(ecu))
-        self.stats = folder / "stats.json"
-        self.log = (folder / "children.log").open("w")
-        self.procs: list[subprocess.Popen] = []
-        self._start(
-            "-m",
-            "can_remote",
-            "-i",
-            "virtual",
-            "-c",
-            "hub",
-            "-H",
-            "127.0.0.1",
-            "-p",
-            str(self.hub_port),
-            "-v",
-        )
-        deadline = time.monotonic() + 20
-        while not self._hub_up():
-            if time.monotonic() > deadline:
-                raise RuntimeError("CAN hub did not start")
-            time.sleep(0.05)
-        self._start(
-            "-m",
-            "cosim.cli",
-            "bridge",
-            str(folder / "bridge.yaml"),
-            "-q",
-            "--stats",
-            str(self.stats),
-        )
-        self._start("-m", "cosim.cli", "ecu-sim", str(folder / "ecu.yaml"), "-q")
-
-    def _start(self, *args: str) -> None:
-        self.procs.append(
-            subprocess.Popen([sys.executable, *args], stdout=self.log, stderr=subprocess.STDOUT)
-        )
-
-    def _hub_up(self) -> bool:
-        with socket.socket() as s:
-            return s.connect_ex(("127.0.0.1", self.hub_port)) == 0
-
-    def close(self) -> None:
-        for p in self.procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in self.procs:
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        self.log.close()
+        bridge["routes"]["pose_in"] = {
+            "key": "bench/pose_in",
+            "can_id": 0x110,
+            "direction": "from_can",
+            "codec": "pose_classic",
+            "period": "2 ms",
+            "timeout": "1 s",
+        }
+    ecu = yaml.safe_load((ROOT / "scenarios/hil/ecu_stage.yaml").read_text())
+    return HilProcesses(folder, bridge, {**ecu, "mode": "lockstep"})
 
 
-def round_trip(cell: Cell, n: int) -> None:
-    session = open_session([], [f"tcp/127.0.0.1:{cell.z_port}"])
+def round_trip(cell: HilProcesses, n: int) -> None:
+    session = open_session([], [cell.endpoint])
     client = DriveClient(
         session,
         "afp-cosim/hil/stage/command",
@@ -197,8 +128,8 @@ def round_trip(cell: Cell, n: int) -> None:
         session.close()
 
 
-def pose_stream(cell: Cell, seconds: float, rate: float = 500.0) -> None:
-    session = open_session([], [f"tcp/127.0.0.1:{cell.z_port}"])
+def pose_stream(cell: HilProcesses, seconds: float, rate: float = 500.0) -> None:
+    session = open_session([], [cell.endpoint])
     out_pub = stream_publisher(session, "bench/pose_out")
     got_in: list[int] = []
     dec = wire.Decoder()
@@ -256,7 +187,7 @@ def pose_stream(cell: Cell, seconds: float, rate: float = 500.0) -> None:
         session.close()
         can_rx.shutdown()
         can_tx.shutdown()
-    st = json.loads(cell.stats.read_text()) if cell.stats.exists() else {}
+    st = json.loads(cell.stats_path.read_text()) if cell.stats_path.exists() else {}
     print(
         f"pose stream {rate:g} Hz for {seconds:g} s ({n} poses each way, sent in "
         f"{elapsed:.1f} s, {late} sends > 10 ms late):"
@@ -289,12 +220,9 @@ def main() -> int:
     args = ap.parse_args()
     codec_costs()
     with tempfile.TemporaryDirectory() as tmp:
-        cell = Cell(Path(tmp), pose_routes=True)
-        try:
-            round_trip(cell, args.round_trips)
-            pose_stream(cell, args.duration)
-        finally:
-            cell.close()
+        with cell(Path(tmp), pose_routes=True) as procs:
+            round_trip(procs, args.round_trips)
+            pose_stream(procs, args.duration)
     return 0
 
 

@@ -168,6 +168,7 @@ def run_plan(
                     analysis.run_partial(csv, rf.path)
             finally:
                 manifest["fmus"] = _fmu_hashes(plan)
+                _unit_statistics(plan, manifest["units"])
                 manifest["events"] = _events(plan)
                 if pacer is not None:
                     manifest["realtime"] = {"factor": realtime, **pacer.stats.as_dict()}
@@ -261,6 +262,18 @@ def _versions() -> dict:
         except metadata.PackageNotFoundError:
             out[name] = None
     return out
+
+
+def _unit_statistics(plan: Plan, units: dict) -> None:
+    """A unit may report what it counted during the run (a bridged drive: the bridge's frames,
+    bytes, gaps, losses) as `statistics` in its description's info, read after end()."""
+    for name, e in plan.system.units.items():
+        try:
+            stats = e.unit.describe().info.get("statistics")
+        except Exception:  # noqa: BLE001 - a unit that cannot describe itself reports nothing
+            continue
+        if stats is not None and name in units:
+            units[name]["statistics"] = stats
 
 
 def _fmu_hashes(plan: Plan) -> dict:

@@ -1,13 +1,19 @@
-"""Shared pieces of the HIL tests: free loopback ports, bridge/ECU files, bounded waits."""
+"""Shared pieces of the HIL tests: free loopback ports, bridge/ECU files, bounded waits.
+
+Waits are on conditions; their timeout only bounds a hang (HANG_S), it is no performance
+limit: a loaded machine may take long, a stuck one fails the test instead of the suite."""
 
 from __future__ import annotations
 
-import socket
 import time
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from cosim.hil.launch import free_port
+
+__all__ = ["free_port"]  # for the tests that pick loopback ports
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "scenarios" / "hil"
@@ -18,10 +24,7 @@ COMMAND, POSITION, STATUS = (
 )
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+HANG_S = 120.0  # the bound on any wait in these tests: only a hang reaches it
 
 
 def write_yaml(path: Path, data: dict[str, Any]) -> Path:

@@ -17,6 +17,7 @@ import pytest
 from hil_testlib import (
     COMMAND,
     EXAMPLES,
+    HANG_S,
     POSITION,
     STATUS,
     example,
@@ -35,12 +36,15 @@ from cosim.hil.zenoh_io import from_wire, open_session
 from cosim.links import wire
 
 
-def bridge_file(tmp_path, channel: str, port: int, **changes):
+def bridge_file(tmp_path, channel: str, port: int, timeout: str | None = None, **changes):
+    """The example bridge on a virtual channel; `timeout` replaces every route's timeout."""
     data = example(
         "bridge_remote.yaml", can={"interface": "virtual", "channel": channel, "fd": True}
     )
     data["zenoh"] = {"listen": [f"tcp/127.0.0.1:{port}"]}
     data.update(changes)
+    if timeout is not None:
+        data["routes"] = {k: {**r, "timeout": timeout} for k, r in data["routes"].items()}
     return load_bridge(write_yaml(tmp_path / "bridge.yaml", data))
 
 
@@ -133,10 +137,13 @@ def test_corrupt_frames_are_counted_and_never_delivered(tmp_path):
         br.start()
         positions, s1 = _collect(session, POSITION, 2)
         poses, s2 = _collect(session, "afp-cosim/hil/pose", 6)
-        wait_until(lambda: br._subs is not None and br._session is not None, 5, "bridge up")
-        import time
-
-        time.sleep(0.6)  # the Zenoh peers connect (retry period 100 ms)
+        routes = [r for r in br.routes if r.publisher is not None]
+        wait_until(
+            lambda: all(r.publisher.matching_status.matching for r in routes),
+            HANG_S,
+            "the bridge's publishers to see this test's subscribers",
+            poll=0.02,
+        )
         fb = c.pack_feedback
         bad_crc = bytearray(fb(2, 0, 99.0))
         bad_crc[6] ^= 0xFF
@@ -159,8 +166,10 @@ def test_corrupt_frames_are_counted_and_never_delivered(tmp_path):
         frames += [(0x110 + i, f) for i, f in enumerate(final)]
         for can_id, data in frames:
             bus.send(_msg(can_id, data))
-        wait_until(lambda: len(positions) >= 3 and len(poses) >= 2, 10, "the good samples")
-        time.sleep(0.1)  # anything wrongly delivered would arrive by now
+        # the last frames sent are good ones on each route: the bridge handles frames in bus
+        # order and Zenoh delivers in order, so once they arrived everything before them has
+        # been decided (delivered or counted)
+        wait_until(lambda: len(positions) >= 3 and len(poses) >= 2, HANG_S, "the good samples")
         assert [round(s.values[0], 7) for s in positions] == [0.1, 0.2, 0.3]
         assert [round(s.values[0], 6) for s in poses] == [0.1, 0.4]
         st = br.stats()
@@ -214,8 +223,9 @@ class FakeEcu:
 
 def test_stale_command_and_lost_heartbeat_send_the_safe_value(tmp_path):
     port, channel = free_port(), f"safe-{free_port()}"
-    period = 0.05
-    cfg = bridge_file(tmp_path, channel, port, heartbeat={"period": "50 ms"})
+    period = 0.25  # lost after 625 ms: a loaded machine stalls a thread for a good part of
+    # 100 ms, which must not look like a lost node; streams stale after 1 s for the same reason
+    cfg = bridge_file(tmp_path, channel, port, "1 s", heartbeat={"period": "250 ms"})
     ecu = FakeEcu(channel, period)
     br = Bridge(cfg)
     session = open_session([], [f"tcp/127.0.0.1:{port}"])
@@ -224,21 +234,21 @@ def test_stale_command_and_lost_heartbeat_send_the_safe_value(tmp_path):
         br.start()
         client = DriveClient(session, COMMAND, POSITION, STATUS)
         ecu.beating.set()
-        assert client.wait_status("ok", 10)["cause"] == "heartbeat and all streams fresh"
+        assert client.wait_status("ok", HANG_S)["cause"] == "heartbeat and all streams fresh"
 
         def commands_until(pred, what):
             def step():
                 client.send(0.25)
                 return pred()
 
-            wait_until(step, 10, what, poll=0.005)
+            wait_until(step, HANG_S, what, poll=0.005)
 
         commands_until(lambda: any(m.mode == c.MODE_POSITION for m in ecu.commands), "commands")
-        # 1. the simulation stops sending: stale after 50 ms, the bridge holds position
+        # 1. the simulation stops sending: stale after 1 s, the bridge holds position
         n = len(ecu.commands)
-        status = client.wait_status("safe", 5)
+        status = client.wait_status("safe", HANG_S)
         assert "stale command on stage_command" in status["cause"]
-        wait_until(lambda: any(m.mode == c.MODE_HOLD for m in ecu.commands[n:]), 5, "hold")
+        wait_until(lambda: any(m.mode == c.MODE_HOLD for m in ecu.commands[n:]), HANG_S, "hold")
         with pytest.raises(Exception, match="stale command"):
             client.check()
         # 2. a new simulation (its seq starts at 1 again): forwarded, status ok

@@ -14,125 +14,48 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 import threading
 import time
 
 import can
 import pytest
-from hil_testlib import COMMAND, POSITION, STATUS, example, free_port, wait_until, write_yaml
+from hil_testlib import COMMAND, HANG_S, POSITION, STATUS, example, wait_until
 
 from cosim.hil import codecs as c
 from cosim.hil.client import DriveClient
 from cosim.hil.drive import Drive, DriveParams
 from cosim.hil.errors import HilError
+from cosim.hil.launch import HilProcesses
 from cosim.hil.zenoh_io import open_session
 
-HB_PERIOD = 0.05  # lost after 125 ms; wide enough for a loaded machine's scheduling
-
-
-def start(args: list[str], log) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, *args], stdout=log, stderr=subprocess.STDOUT)
-
-
-def stop_all(procs: list[subprocess.Popen]) -> None:
-    for p in reversed(procs):  # the hub last
-        if p.poll() is None:
-            p.terminate()
-    for p in procs:
-        try:
-            p.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5)
-
-
-def hub_up(port: int) -> bool:
-    import socket
-
-    with socket.socket() as s:
-        return s.connect_ex(("127.0.0.1", port)) == 0
+HB_PERIOD = 0.25  # lost after 625 ms: a loaded machine (load 8 on 2 cores) stalls a process
+# for a good part of 100 ms; the loss must still be detected within 3 periods (750 ms)
 
 
 @pytest.fixture
 def cell(tmp_path):
-    """Hub, bridge and ECU processes; yields (paths, start_ecu, procs)."""
-    hub_port, z_port = free_port(), free_port()
-    bus = {"interface": "remote", "channel": f"ws://127.0.0.1:{hub_port}/", "fd": True}
-    bridge = example(
-        "bridge_remote.yaml",
-        can=bus,
-        stats_period="100 ms",
-        zenoh={"listen": [f"tcp/127.0.0.1:{z_port}"]},
-    )
+    """Hub, bridge and ECU processes (cosim.hil.launch); yields the launcher."""
+    bridge = example("bridge_remote.yaml", stats_period="100 ms")
     bridge["heartbeat"]["period"] = f"{HB_PERIOD * 1e3:g} ms"
-    ecu = example("ecu_stage.yaml", can=bus, heartbeat_period=f"{HB_PERIOD * 1e3:g} ms")
-    paths = {
-        "bridge": write_yaml(tmp_path / "bridge.yaml", bridge),
-        "ecu": write_yaml(tmp_path / "ecu.yaml", ecu),
-        "stats": tmp_path / "stats.json",
-        "z_port": z_port,
-        "bus": bus,
-    }
-    log = (tmp_path / "children.log").open("w")
-    procs: list[subprocess.Popen] = []
-
-    def start_ecu() -> subprocess.Popen:
-        p = start(["-m", "cosim.cli", "ecu-sim", str(paths["ecu"]), "-q"], log)
-        procs.append(p)
-        return p
-
+    bridge["routes"] = {k: {**r, "timeout": "1 s"} for k, r in bridge["routes"].items()}
+    ecu = example("ecu_stage.yaml", heartbeat_period=f"{HB_PERIOD * 1e3:g} ms", watchdog="1 s")
+    procs = HilProcesses(tmp_path, bridge, ecu)
     try:
-        procs.append(
-            start(
-                [
-                    "-m",
-                    "can_remote",
-                    "-i",
-                    "virtual",
-                    "-c",
-                    "hub",
-                    "-H",
-                    "127.0.0.1",
-                    "-p",
-                    str(hub_port),
-                    "-v",
-                ],
-                log,
-            )
-        )
-        wait_until(lambda: hub_up(hub_port), 20, "the CAN hub")
-        procs.append(
-            start(
-                [
-                    "-m",
-                    "cosim.cli",
-                    "bridge",
-                    str(paths["bridge"]),
-                    "-q",
-                    "--stats",
-                    str(paths["stats"]),
-                ],
-                log,
-            )
-        )
-        start_ecu()
-        yield paths, start_ecu, procs
+        procs.start()
+        yield procs
     finally:
-        stop_all(procs)
-        log.close()
-        print((tmp_path / "children.log").read_text()[-3000:])
+        procs.close()
+        print(procs.log_tail())
 
 
-def stats(paths) -> dict:
+def stats(cell: HilProcesses) -> dict:
     def read():
         try:
-            return json.loads(paths["stats"].read_text())
+            return json.loads(cell.stats_path.read_text())
         except (OSError, ValueError):
             return None
 
-    return wait_until(read, 10, "the bridge's statistics file")
+    return wait_until(read, HANG_S, "the bridge's statistics file")
 
 
 def reference(t: float) -> float:
@@ -168,15 +91,15 @@ class Simulation:
 
 
 def test_stage_behind_the_bus_tracks_and_survives_faults(cell):
-    paths, start_ecu, procs = cell
-    session = open_session([], [f"tcp/127.0.0.1:{paths['z_port']}"])
+    session = open_session([], [cell.endpoint])
     client = DriveClient(session, COMMAND, POSITION, STATUS)
     probe = simulation = None
     try:
-        client.wait_status("ok", 30)
-        # 1. tracking, compared with the same drive simulated on the same time base
+        client.wait_status("ok", HANG_S)
+        # 1. tracking, compared with the same drive simulated on the same time base: the
+        #    feedback of the second second of wall time, however long a loaded machine takes
         simulation = Simulation(client)
-        time.sleep(2.0)
+        wait_until(lambda: simulation.feedback(2.0), HANG_S, "2 s of feedback", poll=0.05)
         drive, sim = Drive(DriveParams()), []
         for k in range(2001):
             sim.append(drive.step(1e-3, c.MODE_POSITION, reference(k * 1e-3))[0])
@@ -188,8 +111,8 @@ def test_stage_behind_the_bus_tracks_and_survives_faults(cell):
         assert rms_ref < 0.1, rms_ref  # the PID's lag; the sinusoid itself has RMS 0.35
 
         # 2. corrupt frames from a fourth node on the hub: counted, never delivered
-        probe = can.Bus(**paths["bus"])
-        seen = wait_until(lambda: probe.recv(0.1), 10, "a feedback frame", poll=0)
+        probe = can.Bus(**cell.bus)
+        seen = wait_until(lambda: probe.recv(0.1), HANG_S, "a feedback frame", poll=0)
         while seen.arbitration_id != 0x181:
             seen = probe.recv(1.0)
         bad = bytearray(c.pack_feedback(1, 0, 99.0))
@@ -203,11 +126,11 @@ def test_stage_behind_the_bus_tracks_and_survives_faults(cell):
         ]:
             probe.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
         n0 = len(client.feedback)
-        wait_until(lambda: len(client.feedback) > n0 + 20, 10, "feedback after the injection")
+        wait_until(lambda: len(client.feedback) > n0 + 20, HANG_S, "feedback after the injection")
         assert all(abs(s.values[0]) < 10 for _, s in client.feedback)
         st = wait_until(
-            lambda: (s := stats(paths))["bus"]["unknown_id"] >= 1 and s,
-            10,
+            lambda: (s := stats(cell))["bus"]["unknown_id"] >= 1 and s,
+            HANG_S,
             "the injected frames in the statistics",
         )
         rejected = st["routes"]["stage_position"]["rejected"]
@@ -215,28 +138,28 @@ def test_stage_behind_the_bus_tracks_and_survives_faults(cell):
         assert rejected.get("dlc") == 1, rejected
 
         # 3. kill the ECU: loss detected within 3 heartbeat periods, hold sent, cause reported
-        ecu = procs[2]
-        ecu.kill()
-        ecu.wait(timeout=5)
-        client.wait_status("safe", 10, cause="heartbeat lost")
+        assert cell.ecu is not None
+        cell.ecu.kill()
+        cell.ecu.wait(timeout=HANG_S)
+        client.wait_status("safe", HANG_S, cause="heartbeat lost")
         with pytest.raises(HilError, match="heartbeat lost"):
             client.check()
         st = wait_until(
-            lambda: (s := stats(paths))["routes"]["stage_command"]["safe_sent"] > 0 and s,
-            10,
+            lambda: (s := stats(cell))["routes"]["stage_command"]["safe_sent"] > 0 and s,
+            HANG_S,
             "safe values in the statistics",
         )
         assert st["heartbeat"]["detect_ms"][-1] <= 3 * HB_PERIOD * 1e3, st["heartbeat"]
 
         # 4. a restarted ECU is picked up again: status ok, feedback flows
         client.statuses.clear()
-        start_ecu()
-        client.wait_status("ok", 30)
+        cell.start_ecu()
+        client.wait_status("ok", HANG_S)
         n1 = len(client.feedback)
-        wait_until(lambda: len(client.feedback) > n1 + 50, 10, "feedback of the new ECU")
+        wait_until(lambda: len(client.feedback) > n1 + 50, HANG_S, "feedback of the new ECU")
         wait_until(
-            lambda: stats(paths)["heartbeat"]["recovered_events"] >= 1,
-            10,
+            lambda: stats(cell)["heartbeat"]["recovered_events"] >= 1,
+            HANG_S,
             "the recovery in the statistics (written every 100 ms)",
         )
     finally:

@@ -7,6 +7,7 @@ bridge + ECU processes) against scenarios/hil_stage_sim.yaml (the same drive in-
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,27 @@ def test_lockstep_hil_run_equals_the_all_simulated_run(tmp_path):
     q_hil, q_sim = hil.signal("stage.q"), sim.signal("stage.q")
     assert np.max(np.abs(q_sim)) > 0.3  # the stage moves: this compares tracking
     assert np.max(np.abs(q_hil - q_sim)) <= 2e-7
+
+
+def test_the_bridge_statistics_of_a_hil_run_are_in_its_manifest(tmp_path):
+    result = run("hil_stage.yaml", tmp_path / "hil", "0.2 s")
+    manifest = json.loads((result.folder / "manifest.json").read_text())
+    stats = manifest["units"]["stage"]["statistics"]
+    steps = manifest["steps"]["stage"]  # one command per step, one feedback frame per command
+    assert steps == 200
+    routes, can = stats["routes"], stats["can"]
+    assert routes["stage_command"]["forwarded"] == steps  # every command reached the bus
+    assert routes["stage_command"]["frames"] >= steps
+    assert routes["stage_position"]["forwarded"] >= steps
+    assert can["frames_sent"] >= steps and can["frames_received"] >= steps
+    # bytes: 8-byte command and feedback frames, plus the 8-byte heartbeats each way
+    assert can["bytes_sent"] == 8 * can["frames_sent"]
+    assert can["bytes_received"] == 8 * can["frames_received"]
+    assert can["bus_errors"] == 0 and can["unknown_id"] == 0
+    for route in routes.values():
+        assert route["rejected"] == {} and route["gaps"] == 0  # crc, counter, dlc: none
+        assert route["stale_events"] == 0 and route["safe_sent"] == 0
+    assert stats["heartbeat"]["received"] >= 1 and stats["heartbeat"]["lost_events"] == 0
 
 
 def test_realtime_hil_run_reports_overruns(tmp_path):

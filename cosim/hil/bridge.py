@@ -184,6 +184,7 @@ class Bridge:
 
     def _on_frame(self, msg: Any, now: int) -> None:
         self.bus_stats.rx += 1
+        self.bus_stats.rx_bytes += len(msg.data)
         if msg.is_error_frame:
             self.bus_stats.error_frames += 1
             return
@@ -292,6 +293,7 @@ class Bridge:
         try:
             self._bus.send(msg, timeout=0.05)
             self.bus_stats.tx += 1
+            self.bus_stats.tx_bytes += len(data)
         except Exception as e:  # a full queue or a bus-off: counted, the link goes on
             self.bus_stats.bus_errors += 1
             self._log_once("send", f"CAN send failed: {e!r}")
@@ -377,6 +379,7 @@ class Bridge:
             "state": state,
             "cause": cause,
             "causes": list(self._cause_kinds) if state == "safe" else [],
+            "stats": self.stats(),  # so a simulation can put them into its run's manifest
         }
         self._status_pub.put(json.dumps(msg))
 

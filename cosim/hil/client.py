@@ -95,6 +95,20 @@ class DriveClient:
                     raise HilError(f"bridge not ready within {timeout:g} s (last: {s})")
                 self._cond.wait(left)
 
+    def fresh_stats(self, timeout: float) -> dict[str, Any] | None:
+        """The bridge's statistics from a status that arrives after this call (the bridge
+        publishes one at least every stats period); the last known ones after `timeout`
+        (None if none came at all). Never raises: the end of a run calls it."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            n = len(self.statuses)
+            while len(self.statuses) == n and time.monotonic() < deadline:
+                self._cond.wait(max(0.0, deadline - time.monotonic()))
+            for s in reversed(self.statuses):
+                if "stats" in s:
+                    return s["stats"]
+        return None
+
     def last_status(self) -> dict[str, Any] | None:
         return self.statuses[-1] if self.statuses else None
 

@@ -97,8 +97,10 @@ class HeartbeatStats:
 class BusStats:
     """The CAN bus as a whole: frames seen, frames on no route, bus and error frames."""
 
-    rx: int = 0
-    tx: int = 0
+    rx: int = 0  # frames received
+    tx: int = 0  # frames sent
+    rx_bytes: int = 0  # data bytes of the frames received
+    tx_bytes: int = 0  # data bytes of the frames sent
     unknown_id: int = 0
     error_frames: int = 0
     bus_errors: int = 0  # exceptions from the python-can bus (send or receive)

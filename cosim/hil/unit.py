@@ -22,11 +22,7 @@ Without `launch`, the unit connects to a bridge that is already running (real ha
 from __future__ import annotations
 
 import dataclasses
-import socket
-import subprocess
-import sys
 import tempfile
-import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -37,6 +33,7 @@ import yaml
 from cosim.hil import codecs as c
 from cosim.hil.drive import Drive, DriveParams
 from cosim.hil.errors import HilError
+from cosim.hil.launch import HilProcesses
 from cosim.kind import Bound, KindError, UnitKind, UnitRequest, option
 from cosim.unit import Port, Unit, UnitDescription
 
@@ -92,70 +89,19 @@ class CanDriveOptions:
     q0: float = option(0.0, "q before the first measurement arrives (sync: latest)")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class _Launched:
-    """Hub, bridge and ECU as child processes on free loopback ports; `close()` kills them."""
-
-    def __init__(self, bridge: dict[str, Any], ecu: dict[str, Any] | None, lockstep: bool):
-        self.folder = Path(tempfile.mkdtemp(prefix="cosim-hil-"))
-        hub, zport = _free_port(), _free_port()
-        bus = {"interface": "remote", "channel": f"ws://127.0.0.1:{hub}/", "fd": True}
-        self.endpoint = f"tcp/127.0.0.1:{zport}"
-        bridge = {**bridge, "can": bus, "zenoh": {"listen": [self.endpoint]}}
-        if lockstep:  # not real time: the timeouts only have to cover a loaded machine's
-            bridge["heartbeat"] = {**bridge.get("heartbeat", {}), "period": "200 ms"}  # pauses
-            bridge["routes"] = {k: {**r, "timeout": "10 s"} for k, r in bridge["routes"].items()}
-        (self.folder / "bridge.yaml").write_text(yaml.safe_dump(bridge))
-        self.log = (self.folder / "children.log").open("w")
-        self.procs: list[subprocess.Popen] = []
-        try:
-            self._start(
-                "-m", "can_remote", "-i", "virtual", "-c", "hub", "-H", "127.0.0.1", "-p", str(hub)
-            )
-            self._wait_port(hub)
-            self._start("-m", "cosim.cli", "bridge", str(self.folder / "bridge.yaml"), "-q")
-            if ecu is not None:
-                ecu = {**ecu, "can": bus, "mode": "lockstep" if lockstep else "realtime"}
-                if lockstep:
-                    ecu["heartbeat_period"] = "200 ms"
-                (self.folder / "ecu.yaml").write_text(yaml.safe_dump(ecu))
-                self._start("-m", "cosim.cli", "ecu-sim", str(self.folder / "ecu.yaml"), "-q")
-        except BaseException:
-            self.close()
-            raise
-
-    def _start(self, *args: str) -> None:
-        self.procs.append(
-            subprocess.Popen([sys.executable, *args], stdout=self.log, stderr=subprocess.STDOUT)
-        )
-
-    def _wait_port(self, port: int, timeout: float = 20.0) -> None:
-        deadline = time.monotonic() + timeout
-        while True:
-            with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", port)) == 0:
-                    return
-            if time.monotonic() > deadline or self.procs[-1].poll() is not None:
-                raise HilError(f"the CAN hub did not start on port {port}")
-            time.sleep(0.05)
-
-    def close(self) -> None:
-        for p in reversed(self.procs):
-            if p.poll() is None:
-                p.terminate()
-        for p in self.procs:
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
-        self.procs.clear()
-        self.log.close()
+def launched(bridge: dict[str, Any], ecu: dict[str, Any] | None, lockstep: bool) -> HilProcesses:
+    """The hub, bridge and ECU of `launch: true` (cosim.hil.launch), not yet started. In
+    lockstep the run is not real time: the timeouts only have to cover a loaded machine's
+    pauses (heartbeat 200 ms, stream timeouts 10 s); statistics every 200 ms."""
+    bridge = {**bridge, "stats_period": "200 ms"}
+    if lockstep:
+        bridge["heartbeat"] = {**bridge.get("heartbeat", {}), "period": "200 ms"}
+        bridge["routes"] = {k: {**r, "timeout": "10 s"} for k, r in bridge["routes"].items()}
+    if ecu is not None:
+        ecu = {**ecu, "mode": "lockstep" if lockstep else "realtime"}
+        if lockstep:
+            ecu["heartbeat_period"] = "200 ms"
+    return HilProcesses(Path(tempfile.mkdtemp(prefix="cosim-hil-")), bridge, ecu)
 
 
 class CanDriveUnit(Unit):
@@ -170,8 +116,9 @@ class CanDriveUnit(Unit):
         self.q_ref, self.q = 0.0, options.q0
         self._client: Any = None
         self._session: Any = None
-        self._launched: _Launched | None = None
+        self._launched: HilProcesses | None = None
         self._sent = 0
+        self.statistics: dict[str, Any] | None = None  # the bridge's, at the end of the run
 
     def describe(self) -> UnitDescription:
         return UnitDescription(
@@ -180,7 +127,11 @@ class CanDriveUnit(Unit):
             (),
             feedthrough=False,
             kind="hil_drive",
-            info={"bridge": self.options.bridge, "sync": self.options.sync},
+            info={
+                "bridge": self.options.bridge,
+                "sync": self.options.sync,
+                "statistics": self.statistics,
+            },
         )
 
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
@@ -197,9 +148,8 @@ class CanDriveUnit(Unit):
         command = next(r["key"] for r in routes.values() if r["direction"] == "to_can")
         position = next(r["key"] for r in routes.values() if r["direction"] == "from_can")
         if self.options.launch:
-            self._launched = _Launched(
-                self.bridge_cfg, self.ecu_cfg, self.options.sync == "lockstep"
-            )
+            self._launched = launched(self.bridge_cfg, self.ecu_cfg, opts.sync == "lockstep")
+            self._launched.start()
             connect = [self._launched.endpoint]
         else:
             connect = list(self.bridge_cfg["zenoh"].get("listen", []))
@@ -227,6 +177,8 @@ class CanDriveUnit(Unit):
     def end(self) -> None:
         try:
             if self._client is not None:
+                period = 0.2 if self._launched is not None else _seconds(self.bridge_cfg)
+                self.statistics = _summary(self._client.fresh_stats(2 * period + 1.0))
                 self._client.close()
             if self._session is not None:
                 self._session.close()
@@ -237,6 +189,49 @@ class CanDriveUnit(Unit):
             if self._launched is not None:
                 self._launched.close()
                 self._launched = None
+
+
+def _seconds(bridge: dict[str, Any]) -> float:
+    """The bridge file's stats_period in seconds (1 s, the bridge's default, if unreadable)."""
+    from cosim.time import parse_duration
+
+    try:
+        return parse_duration(str(bridge.get("stats_period", "1 s"))) / 1e9
+    except Exception:  # noqa: BLE001 - only bounds a wait at the end of a run
+        return 1.0
+
+
+def _summary(stats: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The bridge's statistics for the run's manifest: CAN frames and bytes each way, bus and
+    error frames, the heartbeat's losses, and per route frames, gaps, stale, rejected frames
+    by reason (crc, counter, dlc, ...) and safe values sent."""
+    if stats is None:
+        return None
+    bus, hb = stats.get("bus", {}), stats.get("heartbeat", {})
+    return {
+        "bridge": stats.get("bridge"),
+        "state": stats.get("state"),
+        "can": {
+            "frames_sent": bus.get("tx"),
+            "frames_received": bus.get("rx"),
+            "bytes_sent": bus.get("tx_bytes"),
+            "bytes_received": bus.get("rx_bytes"),
+            "bus_errors": bus.get("bus_errors"),
+            "error_frames": bus.get("error_frames"),
+            "unknown_id": bus.get("unknown_id"),
+        },
+        "heartbeat": {
+            k: hb.get(k) for k in ("sent", "received", "gaps", "lost_events", "recovered_events")
+        },
+        "routes": {
+            name: {
+                k: r.get(k)
+                for k in ("direction", "frames", "forwarded", "gaps", "stale_events", "safe_sent")
+            }
+            | {"rejected": r.get("rejected", {}), "wire_rejected": r.get("wire_rejected")}
+            for name, r in stats.get("routes", {}).items()
+        },
+    }
 
 
 DRIVE = UnitKind(
