@@ -14,7 +14,9 @@ CosimError                 anything the toolkit raises on purpose
 +-- RunStopped             the run was stopped from outside (SIGINT, SIGTERM): `signal` says how
 +-- StopRequested          (cosim.unit) not a failure: a model asks the run to end (`terminated`)
 +-- BuildError             an FMU (or its C code) could not be generated, compiled or packed
-+-- LinkError              a link between partitions failed (lost peer, timeout)
++-- LinkError              a link between partitions failed (`link_error`: protocol, setup)
+|   +-- LinkTimeout        a value or an answer did not come in time (`link_timeout`)
+|   +-- PeerLost           (cosim.links.exchange) a peer partition is gone (`peer_lost`)
 +-- errors of the packages above the contract, on the same base: ReachError and
     MandrelFitError (afp_cell), LockstepError (plant_exudyn), LayoutError, NetworkConfigError
     and UnknownControllerError (controllers), PlanningError (planning)
@@ -133,4 +135,16 @@ class BuildError(CosimError):
 
 
 class LinkError(CosimError):
-    """A link between partitions failed: peer lost, barrier timeout, malformed message."""
+    """A link between partitions failed. `final_state` is the run's status for it: the
+    subclasses PeerLost (`peer_lost`, cosim.links.exchange) and LinkTimeout (`link_timeout`)
+    say what happened; anything else on the link (a malformed or unexpected message, a peer
+    running another scenario, a session that cannot open) is `link_error`."""
+
+    final_state = "link_error"
+
+
+class LinkTimeout(LinkError):
+    """A value, or a peer's answer, did not come within the link's `wait` while the peer was
+    still there (alive but stuck, or running something else)."""
+
+    final_state = "link_timeout"

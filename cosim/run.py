@@ -10,7 +10,9 @@ The folder is fresh per run and swapped in when the run ends (cosim.results_fold
 manifest always ends in a final state: `completed`; `terminated` (a model asked the run to end
 early, cosim.unit.StopRequested: `terminated_by` names the unit, the instant and the reason;
 the results are analysed as for a completed run, exit code 0); `failed`; `interrupted` by a
-signal (`signal`: SIGINT, SIGTERM or SIGHUP); `peer_lost` (a link to another partition); and
+signal (`signal`: SIGINT, SIGTERM or SIGHUP); on a link to another partition `peer_lost` (the
+peer is gone), `link_timeout` (a value did not come in time) or `link_error` (a protocol or
+setup error: cosim.errors.LinkError); and
 `killed` for a run found unfinished by the next one. The real-time factor is that of the
 simulation alone; the setup (FMU builds, unit start) is timed apart.
 """
@@ -43,7 +45,16 @@ if TYPE_CHECKING:
     from cosim.report import AnalysisPlan
 
 PACKAGES = ("afp-cosim", "numpy", "casadi", "exudyn", "fmpy", "matplotlib", "pyyaml")
-FINAL_STATES = ("completed", "failed", "interrupted", "terminated", "peer_lost", "killed")
+FINAL_STATES = (
+    "completed",
+    "terminated",
+    "failed",
+    "interrupted",
+    "peer_lost",
+    "link_timeout",
+    "link_error",
+    "killed",
+)
 
 
 @dataclass
@@ -221,8 +232,8 @@ def _final_state(e: BaseException, fired: dict) -> dict:
     if isinstance(e, KeyboardInterrupt | _Terminate) or "signal" in fired:
         name = fired.get("signal", "SIGINT")
         return {"status": "interrupted", "signal": name, "error": f"interrupted by {name}"}
-    if isinstance(e, LinkError):
-        return {"status": "peer_lost", "error": str(e)}
+    if isinstance(e, LinkError):  # peer_lost, link_timeout or link_error: what happened
+        return {"status": e.final_state, "error": str(e)}
     if isinstance(e, CosimError):
         return {"status": "failed", "error": str(e)}
     return {"status": "failed", "error": f"internal error: {type(e).__name__}: {e}"}

@@ -103,11 +103,20 @@ def test_decoder_never_raises_on_headers_that_look_valid(header, tail, count):
         assert msg.values.size == count and len(data) == wire.HEADER_SIZE + 8 * count
 
 
+def test_the_reserved_kind_2_is_rejected():
+    """2 was EVENT: never sent (events travel as samples), rejected like any unknown kind."""
+    data = bytearray(encode(Kind.SAMPLE, 1, 0, [1.0]))
+    data[3] = 2
+    with pytest.raises(WireError, match="unknown kind 2"):
+        decode(bytes(data))
+    assert 2 not in {int(k) for k in Kind}
+
+
 def test_keys_carry_version_and_run_and_refuse_wildcards():
     run = wire.run_id("pbvs split", "a1")
     assert run == "pbvs_split.a1"
     assert wire.sample_key(run, "camera") == "afp-cosim/v1/pbvs_split.a1/out/camera"
-    assert wire.event_key(run, "start") == "afp-cosim/v1/pbvs_split.a1/event/start"
+    assert wire.request_key(run, "camera", "computer2").endswith("/req/camera/computer2")
     assert wire.alive_key(run, "computer1").endswith("/alive/computer1")
     assert wire.run_prefix(run) == "afp-cosim/v1/pbvs_split.a1/**"
     for bad in ("a/b", "*", "$x", "", "a?b", "a#"):

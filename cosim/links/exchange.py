@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cosim.errors import LinkError
+from cosim.errors import LinkError, LinkTimeout
 from cosim.links import wire
 from cosim.links.wire import Decoder, Kind
 from cosim.time import to_s
@@ -50,6 +50,8 @@ class Crossing:
 class PeerLost(LinkError):
     """A peer partition is gone: `partition` names it, `last_common_ns` the last instant both
     sides reached (None if unknown), `how` what was seen (liveliness lost, stopped, ...)."""
+
+    final_state = "peer_lost"
 
     def __init__(self, partition: str, how: str, last_common_ns: int | None):
         self.partition = partition
@@ -162,7 +164,7 @@ class Exchange:
                     raise self.lost
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise LinkError(
+                    raise LinkTimeout(
                         f"no value of {unit} (partition {c.owner}) after {self.wait_s:g} s; "
                         "is the peer running the same scenario?"
                     )

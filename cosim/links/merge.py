@@ -99,15 +99,15 @@ def merge_results(plan: Plan, lay: Layout, folder: Path, codes: dict | None) -> 
             "messages_received": link.get("messages_received"),
             "latency": link.get("latency"),
             "peer_lost": m.get("peer_lost"),
+            "terminated_by": m.get("terminated_by"),
             "error": m.get("error"),
             "exit_code": None if codes is None else codes.get(part),
         }
     states = {p["status"] for p in parts.values()}
-    status = (
-        "completed"
-        if states == {"completed"}
-        else ("peer_lost" if "peer_lost" in states else "failed")
-    )
+    if states in ({"completed"}, {"terminated"}):  # an event stops every partition at once
+        status = states.pop()
+    else:
+        status = "peer_lost" if "peer_lost" in states else "failed"
     manifest: dict = {
         "scenario": plan.scenario.name,
         "file": str(plan.file),
@@ -116,7 +116,11 @@ def merge_results(plan: Plan, lay: Layout, folder: Path, codes: dict | None) -> 
         "partitions": lay.partitions,
         "partitions_run": parts,
     }
-    if status == "completed":
+    if status == "terminated":  # the event's own partition names it (the others agree)
+        named = [(part, p["terminated_by"]) for part, p in parts.items() if p["terminated_by"]]
+        own = [b for part, b in named if lay.owner.get(b["unit"]) == part]
+        manifest["terminated_by"] = (own or [b for _, b in named] or [None])[0]
+    if status in ("completed", "terminated"):
         csv = merge_csv(plan, lay, folder)
         manifest["events"] = events_of(csv, plan)
         manifest["metrics"] = _analyse(plan, csv, folder)

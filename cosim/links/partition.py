@@ -32,8 +32,19 @@ from cosim.units.remote import ProxyUnit, ServedUnit
 
 
 def crossings(system: SystemStructure, owner: dict[str, str]) -> list[Crossing]:
-    """Every unit with an output read in another partition: ports and reading partitions."""
+    """Every unit with an output read in another partition: ports and reading partitions.
+
+    An event that stops the run is read by every partition (its `raised` and `at`): each
+    must end at the instant it was raised, at its place in the step order, as one process
+    does; its proxy there raises the stop (cosim.units.remote)."""
     found: dict[str, Crossing] = {}
+    parts = list(dict.fromkeys(owner.values()))
+    for name, entry in system.units.items():
+        d = entry.description
+        if d.kind == "event" and d.info.get("stop"):
+            others = [p for p in parts if p != owner[name]]
+            if others:
+                found[name] = Crossing(name, owner[name], [("raised", 1), ("at", 1)], others)
     for c in system.connections:
         src_part, dst_part = owner[c.src], owner[c.dst]
         if src_part == dst_part:

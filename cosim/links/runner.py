@@ -90,7 +90,8 @@ def run_partition(
     stats = {"run_id": run, "handshake_wait_s": waited, **exchange.stats.as_dict()}
     stats["decode_errors"] = dict(exchange.decoder.errors)
     lost = _peer_lost(error) or (exchange.lost if error is not None else None)
-    status = "completed" if error is None else ("peer_lost" if lost else "failed")
+    status = "peer_lost" if lost else _status_of(out / "manifest.json")  # run_plan's label
+    status = status if status not in (None, "running") else "failed"
     extra = {
         "partition": part,
         "partitions": lay.partitions,
@@ -129,6 +130,14 @@ def _peer_lost(error: BaseException | None) -> PeerLost | None:
             return error
         error = error.__cause__ or error.__context__
     return None
+
+
+def _status_of(path: Path) -> str | None:
+    """The final state run_plan wrote: completed, or terminated (an event asked to stop)."""
+    try:
+        return json.loads(path.read_text()).get("status")
+    except (OSError, ValueError):
+        return None
 
 
 def _update_manifest(path: Path, extra: dict) -> None:
@@ -229,6 +238,7 @@ def _report(folder: Path, manifest: dict) -> int:
             f"{info.get('messages_sent', 0)} messages sent"
         )
     md = folder / "metrics.md"
-    if md.exists() and manifest["status"] == "completed":
+    ended = manifest["status"] in ("completed", "terminated")
+    if md.exists() and ended:
         print(md.read_text().rstrip())
-    return 0 if manifest["status"] == "completed" else 1
+    return 0 if ended else 1

@@ -5,7 +5,7 @@ One message is a fixed 24-byte little-endian header followed by `count` float64 
     offset size  field
     0      2     magic    b"AF"
     2      1     version  WIRE_VERSION (1); a breaking change bumps it and the key segment
-    3      1     kind     Kind: SAMPLE, EVENT, HELLO, DONE, ABORT, REQUEST
+    3      1     kind     Kind: SAMPLE, HELLO, DONE, ABORT, REQUEST (2 is reserved)
     4      2     flags    Flag bits; undefined bits must be 0
     6      2     count    number of float64 values that follow (the length of the payload)
     8      8     seq      uint64, per publisher, +1 per message (gaps are visible)
@@ -49,13 +49,19 @@ _log = logging.getLogger(__name__)
 
 
 class Kind(IntEnum):
-    """What a message is. SAMPLE: a unit's crossing outputs at t_ns; EVENT: an event raised at
-    t_ns (values: its payload); HELLO: a partition is ready (t_ns: its start time); DONE: a
-    partition finished at t_ns; ABORT: a partition stopped early at t_ns (values: reason code);
-    REQUEST: a reader asks for the SAMPLE numbered seq (t_ns: the reader's current time)."""
+    """What a message is. SAMPLE: a unit's crossing outputs at t_ns; HELLO: a partition is
+    ready (t_ns: its start time); DONE: a partition finished at t_ns; ABORT: a partition
+    stopped early at t_ns (values: reason code); REQUEST: a reader asks for the SAMPLE
+    numbered seq (t_ns: the reader's current time).
+
+    2 was EVENT and is reserved (decoders reject it): events are units (cosim.units.events),
+    so their `raised`/`at` travel as SAMPLEs, fetched where the master reads them in the
+    global step order. That order is what puts an event at its exact instant on every
+    computer, a stop included (cosim.links.partition); a pushed EVENT message would need its
+    own ordering against the samples (Zenoh may reorder across keys and priorities) and
+    would say nothing the samples do not."""
 
     SAMPLE = 1
-    EVENT = 2
     HELLO = 3
     DONE = 4
     ABORT = 5
@@ -207,11 +213,6 @@ def sample_key(run: str, unit: str) -> str:
 def request_key(run: str, unit: str, reader: str) -> str:
     """Where partition `reader` asks for numbered samples of `unit` (cosim.links.exchange)."""
     return key(run, "req", unit, reader)
-
-
-def event_key(run: str, event: str) -> str:
-    """Where an event is published when raised."""
-    return key(run, "event", event)
 
 
 def control_key(run: str, partition: str) -> str:

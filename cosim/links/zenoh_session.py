@@ -27,7 +27,7 @@ import threading
 import time
 from typing import Any
 
-from cosim.errors import LinkError
+from cosim.errors import LinkError, LinkTimeout
 from cosim.links import wire
 from cosim.links.exchange import Exchange
 from cosim.links.wire import Flag, Kind
@@ -212,7 +212,7 @@ class ZenohLink:
                 raise self.exchange.lost
             if waited > wait_s:
                 missing = [p for p in self.peers if p not in got]
-                raise LinkError(
+                raise LinkTimeout(
                     f"partition {self.part}: no answer from {', '.join(missing) or 'peers'} "
                     f"within {wait_s:g} s; start it with `cosim run SCENARIO --part NAME`"
                 )

@@ -22,6 +22,12 @@ import numpy as np
 from cosim.unit import Port, StopRequested, Unit, UnitDescription
 
 
+def stop_reason(name: str, when: str | None, at_ns: int | None) -> str:
+    """Why event `name` stopped the run (the same text in every partition)."""
+    what = when if when else f"at {(at_ns or 0) / 1e9:g} s"
+    return f"event {name} ({what})"
+
+
 def input_name(unit: str, port: str) -> str:
     """The event unit's input port that carries `unit.port`."""
     return f"{unit}_{port}"
@@ -71,10 +77,8 @@ class EventUnit(Unit):
         if self.condition is None or self.condition.test(self._env):
             self.raised_ns = t_ns
             if self.stop:
-                raise StopRequested(f"event {self.name} ({self._what()})", at_ns=t_ns)
-
-    def _what(self) -> str:
-        return self.condition.text if self.condition else f"at {(self.at_ns or 0) / 1e9:g} s"
+                when = self.condition.text if self.condition else None
+                raise StopRequested(stop_reason(self.name, when, self.at_ns), at_ns=t_ns)
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         if self.raised_ns is None:

@@ -10,8 +10,11 @@ ProxyUnit
     `get_outputs()` returns a LazyOutputs for call m: the values are fetched from the owner the
     first time the master reads one of them, and the master waits there (the same Gauss-Seidel
     position as in one process, so the numbers are the same bit for bit). Outputs the master
-    never reads never cross. A proxy with no ports (a remote unit nothing here reads) only keeps
-    the instants of the whole system, so that every partition records at the same instants.
+    never reads never cross. The proxy of an event that stops the run fetches the outputs of
+    each step at once and raises the stop where the event raised it (cosim.unit, early stop),
+    so every partition ends at that instant. A proxy with no ports (a remote unit nothing
+    here reads) only keeps the instants of the whole system, so that every partition records
+    at the same instants.
 
 ServedUnit
     Wraps a local unit; forwards every call; after each `get_outputs()` hands the crossing
@@ -26,7 +29,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from cosim.unit import Unit, UnitDescription
+from cosim.unit import StopRequested, Unit, UnitDescription
+from cosim.units.events import stop_reason
 
 
 class Exchange(Protocol):
@@ -127,18 +131,27 @@ class ProxyUnit(Unit):
             info={"partition": owner, "kind": real.kind},
         )
         self._calls = 0
+        self._stops = real.kind == "event" and bool(real.info.get("stop"))
+        self._reason = stop_reason(name, real.info.get("when"), real.info.get("at_ns"))
+        self._raised = False
 
     def describe(self) -> UnitDescription:
         return self._description
 
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
         self._calls = 0
+        self._raised = False
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
         pass  # the real unit gets its inputs in its own partition
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         self.exchange.note_time(t_ns)
+        if self._stops:  # the outputs of this step: raised, at
+            raised = self.exchange.fetch(self.name, self._calls)[0] > 0.5
+            if raised and not self._raised:  # the event latches: its first raised step
+                self._raised = True
+                raise StopRequested(self._reason, at_ns=t_ns)
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         out = LazyOutputs(self, self._calls)
