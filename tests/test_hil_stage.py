@@ -53,6 +53,7 @@ def test_the_bridge_statistics_of_a_hil_run_are_in_its_manifest(tmp_path):
     assert can["bus_errors"] == 0 and can["unknown_id"] == 0
     for route in routes.values():
         assert route["rejected"] == {} and route["gaps"] == 0  # crc, counter, dlc: none
+        assert route["crc_failures"] == 0
         assert route["stale_events"] == 0 and route["safe_sent"] == 0
     assert stats["heartbeat"]["received"] >= 1 and stats["heartbeat"]["lost_events"] == 0
 

@@ -228,7 +228,11 @@ def _summary(stats: dict[str, Any] | None) -> dict[str, Any] | None:
                 k: r.get(k)
                 for k in ("direction", "frames", "forwarded", "gaps", "stale_events", "safe_sent")
             }
-            | {"rejected": r.get("rejected", {}), "wire_rejected": r.get("wire_rejected")}
+            | {
+                "crc_failures": r.get("rejected", {}).get("crc", 0),
+                "rejected": r.get("rejected", {}),  # every reason: crc, counter, dlc, ...
+                "wire_rejected": r.get("wire_rejected"),
+            }
             for name, r in stats.get("routes", {}).items()
         },
     }
