@@ -1,0 +1,54 @@
+/* The interface between the test models (one .c file each) and the FMI 2 / FMI 3 glue.
+ *
+ * A model defines `ModelData` (its variables; the first field is `double time`, kept by the
+ * glue), and four functions the glue calls:
+ *   model_instantiate(m, env)   once, after the start values are set (resources are readable)
+ *   model_calc(m)               computed variables from states, parameters and inputs
+ *   model_init(m, env)          at the end of initialisation
+ *   model_step(m, t, h, env)    advance from t to t + h; may set env->terminate, env->end_time
+ * The generated vars.h holds the variable table (value reference, type, field, count, in
+ * which phases it may be set) and the start values, both from the model's Python spec.
+ */
+#ifndef TFMU_MODEL_H
+#define TFMU_MODEL_H
+#include <math.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+typedef enum {
+    T_F64, T_F32, T_I8, T_U8, T_I16, T_U16, T_I32, T_U32, T_I64, T_U64, T_BOOL, T_ENUM,
+    T_STR, T_BIN, T_CLOCK
+} VarType;
+
+typedef char Str[128];
+typedef struct {
+    size_t size;
+    uint8_t data[128];
+} Bin;
+
+enum { SET_INSTANTIATED = 1, SET_INIT = 2, SET_STEP = 4 };
+
+typedef struct {
+    unsigned vr;
+    VarType type;
+    size_t offset;
+    size_t count;
+    int settable; /* SET_* bits: the phases in which the standard allows setting it */
+    const char *name;
+} VarInfo;
+
+typedef struct {
+    void (*log)(void *inst, int status, const char *category, const char *message);
+    void *inst;
+    const char *resources; /* the resources folder, with a trailing '/' */
+    int terminate;         /* set by model_step: the model asks to end the simulation */
+    double end_time;       /* set by model_step when it ends before t + h */
+} Env;
+
+static inline void env_log(Env *env, int status, const char *category, const char *message) {
+    if (env->log) env->log(env->inst, status, category, message);
+}
+#endif
