@@ -16,11 +16,14 @@ Lifecycle (the master calls, in this order; modelled on libcosim's `slave` and m
         unit.get_outputs()              {port: ndarray}
     unit.end()                          release resources; always called, also after a failure
 
-Output timing (`UnitDescription.feedthrough`):
-    True  -> after do_step(t, dt) the outputs are the values AT t, computed from inputs at t
-             (controllers, estimators, signal sources). Readers at t must wait for this unit.
-    False -> after do_step(t, dt) the outputs are the values at t + dt and depend only on the
-             unit's state (plants). Such a unit breaks algebraic loops.
+Output timing, per output port (`UnitDescription.feedthrough`, `.state_outputs`):
+    feedthrough port -> after do_step(t, dt) its value is the one AT t, computed from inputs
+             at t (controllers, estimators, signal sources). Readers at t wait for the unit.
+    state port -> after do_step(t, dt) its value is the one at t + dt; it depends only on the
+             unit's state (plants; an FMU output whose ModelStructure dependencies name no
+             input). A connection from it breaks algebraic loops.
+    `feedthrough` is True when any output port is a feedthrough port; `state_outputs` names
+    the state ports of such a unit; a unit with `feedthrough` False has only state ports.
 
 Initialisation (what the master guarantees before the first step; libcosim does the same):
     setup() and the initial inputs of every unit first; then connected outputs propagate in
@@ -73,6 +76,38 @@ class Port:
     start: tuple[Any, ...] = ()
     dtype: str = "float64"
 
+    def coerce(self, value: Any) -> np.ndarray:
+        """`value` (one element or `size`) as a vector in this port's dtype; ValueError when it
+        does not fit exactly (1.5 for an integer, 300 for a uint8, 0.5 for a bool)."""
+        if self.dtype in ("str", "bytes"):
+            items = list(value) if isinstance(value, list | tuple) else [value]
+            kind = str if self.dtype == "str" else bytes
+            if not all(isinstance(x, kind) for x in items):
+                raise ValueError(f"expected {'text' if kind is str else 'bytes'}, got {value!r}")
+            out = np.empty(len(items), dtype=object)
+            out[:] = items
+            return out
+        items = list(np.ravel(np.asarray(value, dtype=object)))
+        if len(items) not in (1, self.size):
+            raise ValueError(f"expected 1 or {self.size} values, got {len(items)}")
+        dt = np.dtype(self.dtype)
+        if dt.kind == "b" and not all(isinstance(x, bool | np.bool_) for x in items):
+            raise ValueError(f"expected true or false, got {value!r}")
+        if dt.kind in "iu":
+            info = np.iinfo(dt)
+            for x in items:
+                if isinstance(x, bool) or not isinstance(x, int | np.integer):
+                    if isinstance(x, bool) or float(x) != int(x):
+                        raise ValueError(f"expected integers ({self.dtype}), got {x!r}")
+                if not info.min <= int(x) <= info.max:
+                    raise ValueError(f"{x!r} is outside {self.dtype} ({info.min} .. {info.max})")
+            items = [int(x) for x in items]
+        if dt.kind in "iub":
+            return np.broadcast_to(np.asarray(items, dtype=dt), (self.size,)).copy()
+        if any(isinstance(x, bool) or not isinstance(x, int | float | np.number) for x in items):
+            raise ValueError(f"expected numbers, got {value!r}")
+        return np.broadcast_to(np.asarray(items, dtype=dt), (self.size,)).copy()
+
     def start_value(self) -> np.ndarray:
         """The start value as a vector of `size` in the port's dtype (zeros if none given)."""
         if not self.start:
@@ -92,6 +127,12 @@ class UnitDescription:
     kind: str = ""
     info: Mapping[str, Any] = field(default_factory=dict)
     fixed_step: bool = False  # True: do_step only with dt = period (no shortened last step)
+    state_outputs: tuple[str, ...] = ()  # of a feedthrough unit: its ports valid at t + dt
+    unsettable: Mapping[str, str] = field(default_factory=dict)  # name -> why it is not settable
+
+    def is_state_output(self, name: str) -> bool:
+        """True when output `name` is valid at t + dt after do_step(t, dt) (module docstring)."""
+        return not self.feedthrough or name in self.state_outputs
 
     def input(self, name: str) -> Port:
         return _find(self.inputs, name, "input")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
@@ -98,11 +99,11 @@ def test_a_header_that_lies_about_its_size_stops_while_extracting(good, tmp_path
                 raw[m.start() + offset : m.start() + offset + 4] = (1024).to_bytes(4, "little")
     bomb.write_bytes(bytes(raw))
     unit = FmuUnit("ctrl", bomb)
-    before = set(Path(tempfile.gettempdir()).glob("afp-fmu-*"))
+    before = _my_folders()
     # zipfile stops at the declared size, then the CRC fails; the byte counter is a second guard
     with pytest.raises(FmuFileError, match="damaged archive entry|larger than it declares"):
         unit.setup({}, 0)
-    assert set(Path(tempfile.gettempdir()).glob("afp-fmu-*")) <= before  # folder removed
+    assert _my_folders() <= before  # folder removed
 
 
 def test_garbage_and_truncated_binaries_are_refused_before_loading(good, tmp_path):
@@ -144,23 +145,27 @@ def test_guid_mismatch_fails_at_setup_naming_the_call_and_leaves_no_folder(good,
     other = xml.replace(token, "{00000000-0000-0000-0000-000000000000}")
     bad = rezip(good, tmp_path / "guid.fmu", change={"modelDescription.xml": other.encode()})
     unit = FmuUnit("ctrl", bad)  # the description alone is consistent
-    before = set(Path(tempfile.gettempdir()).glob("afp-fmu-*"))
+    before = _my_folders()
     with pytest.raises(FmiCallError, match="fmi2Instantiate.*GUID mismatch"):
         unit.setup({}, 0)
-    assert set(Path(tempfile.gettempdir()).glob("afp-fmu-*")) <= before
+    assert _my_folders() <= before
 
 
-def test_a_failed_library_load_keeps_the_working_directory(good, tmp_path, monkeypatch):
-    def failing_load(**kwargs):
-        os.chdir(tmp_path)  # what fmpy does before loading, without changing back on failure
-        raise Exception("Failed to load shared library")
-
-    monkeypatch.setattr(fmu_module, "FMU2Slave", failing_load)
+def test_a_binary_that_cannot_be_loaded_is_refused_at_setup(good, tmp_path):
+    """A real ELF shared library with an unresolved symbol passes the archive checks but
+    fails in the loader: the loader's reason, the file's name, the folder removed."""
+    src = tmp_path / "lib.c"
+    src.write_text("extern double afp_missing_symbol(double);\n"
+                   "double fmi2GetVersion(double x) { return afp_missing_symbol(x); }\n")  # fmt: skip
+    lib = tmp_path / "lib.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", str(src), "-o", str(lib)], check=True)
+    bad = rezip(good, tmp_path / "unloadable.fmu", change={so_name(good): lib.read_bytes()})
+    unit = FmuUnit("ctrl", bad)
     cwd = os.getcwd()
-    unit = FmuUnit("ctrl", good)
-    with pytest.raises(FmuFileError, match="cannot load its binary"):
+    mine = _my_folders()
+    with pytest.raises(FmuFileError, match="cannot load its binary: .*afp_missing_symbol"):
         unit.setup({}, 0)
-    assert os.getcwd() == cwd
+    assert os.getcwd() == cwd and _my_folders() <= mine
 
 
 def test_extraction_folders_go_after_end_and_stale_ones_are_swept(good, tmp_path, monkeypatch):
@@ -199,3 +204,8 @@ def _problems(path, allow):
     with pytest.raises(ScenarioError) as err:
         plan_scenario(path, allow)
     return err.value.problems
+
+
+def _my_folders() -> set[Path]:
+    """This process's extraction folders: other processes create theirs meanwhile."""
+    return set(Path(tempfile.gettempdir()).glob(f"afp-fmu-{os.getpid()}-*"))

@@ -59,7 +59,8 @@ def test_describe_maps_structured_names_to_vector_ports_with_units(built, versio
     d = FmuUnit("pi", path, feedthrough=True).describe()
     assert [(p.name, p.size, p.unit) for p in d.inputs] == [("e", 2, "rad")]
     assert [(p.name, p.size, p.unit) for p in d.outputs] == [("tau", 2, "N.m")]
-    assert [p.name for p in d.parameters] == [p.name for p in step.parameters]
+    # an output with initial="exact" takes a start value too (FMI 2.0 2.2.7, FMI 3.0 2.4.7.5)
+    assert [p.name for p in d.parameters] == ["tau"] + [p.name for p in step.parameters]
     assert d.parameter("dt").start == (1e-3,) and d.parameter("dt").unit == "s"
     assert d.feedthrough and d.info["guid"]
 
@@ -217,7 +218,8 @@ def test_parameters_and_start_values_are_applied_at_setup(built, version):
         y, _ = step.evaluate(np.array([0.2, 0.4]), np.zeros(2), p)
         assert np.array_equal(unit.get_outputs()["tau"], y)
         with pytest.raises(FmiCallError, match="dt"):  # fixed parameter after initialization
-            unit._api.set_real(*_vr_values(unit, 4, 2e-3))
+            real = "Real" if version == 2 else "Float64"
+            unit._api.set(real, *_vr_values(unit, 4, 2e-3), 1)
     finally:
         unit.end()
     unit.end()  # idempotent, never raises

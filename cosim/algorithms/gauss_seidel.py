@@ -2,12 +2,14 @@
 
 Each unit steps at start + k * period (integer nanoseconds). At an instant, the units due step
 in `step_order` (feedthrough units topologically, then units without feedthrough). Inputs are
-sample-and-hold; the one read rule (`_Slot.read`) gives, for an output at instant t:
+sample-and-hold; the one read rule (`_Slot.read`) gives, for an output port at instant t
+(output timing is per port: `UnitDescription.is_state_output`):
 
-- a feedthrough source that stepped at t0 <= t: the value computed at t0;
-- a source without feedthrough that already advanced past t (its step crossed t): its
+- a feedthrough port whose unit stepped at t0 <= t: the value computed at t0;
+- a state port (no feedthrough) whose unit already advanced past t (its step crossed t): its
   previous value, the one at its last time <= t (never a value from the future);
-- through a `delay` connection, a feedthrough source that stepped AT t: its value from before t.
+- through a `delay` connection, a feedthrough port whose unit stepped AT t: its value from
+  before t.
 
 Initialisation propagates initial values in dependency order before the first step (libcosim
 does so before `start_simulation`): units without feedthrough report their initial outputs
@@ -59,12 +61,18 @@ class _Slot:
     steps: int = 0
     feedthrough: bool = True
     period_ns: int = 0
+    state_ports: frozenset[str] = frozenset()  # of a feedthrough unit: ports valid at t + dt
+    state_time: int = 0  # the time its state ports are valid at
 
     def read(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
         """THE read rule: this unit's output `port` as valid at t (see the module docstring)."""
-        if self.out_time > t_ns:
+        if port in self.state_ports:
+            valid, direct = self.state_time, False
+        else:
+            valid, direct = self.out_time, self.feedthrough
+        if valid > t_ns:
             return self.prev_outputs[port]
-        if delayed and self.feedthrough and self.out_time == t_ns and self.steps:
+        if delayed and direct and valid == t_ns and self.steps:
             return self.prev_outputs[port]
         return self.outputs[port]
 
@@ -85,8 +93,13 @@ class GaussSeidel(Algorithm):
     # -- building ------------------------------------------------------------------------
     def add_unit(self, name: str, entry: UnitEntry) -> None:
         self.system.units[name] = entry
+        desc = entry.description
         self._slots[name] = _Slot(
-            name, entry, feedthrough=entry.description.feedthrough, period_ns=entry.period_ns
+            name,
+            entry,
+            feedthrough=desc.feedthrough,
+            period_ns=entry.period_ns,
+            state_ports=frozenset(desc.state_outputs if desc.feedthrough else ()),
         )
 
     def connect(self, connection: Connection) -> None:
@@ -152,7 +165,7 @@ class GaussSeidel(Algorithm):
 
     def _read_initial(self, slot: _Slot) -> None:
         slot.outputs = slot.prev_outputs = slot.entry.unit.get_outputs()
-        slot.out_time = self.start_ns
+        slot.out_time = slot.state_time = self.start_ns
 
     def _start(self, slot: _Slot, known: set[str]) -> None:
         unit = slot.entry.unit
@@ -193,6 +206,7 @@ class GaussSeidel(Algorithm):
         slot.prev_outputs = slot.outputs
         slot.outputs = unit.get_outputs()
         slot.out_time = t if slot.feedthrough else t + dt
+        slot.state_time = t + dt
         slot.steps += 1
         slot.next_ns = t + dt
 
@@ -219,7 +233,7 @@ class GaussSeidel(Algorithm):
                 raise UnitError(slot.name, to_s(slot.next_ns), "cannot save its state")
             units[slot.name] = slot.entry.unit.save_state()
         book = {
-            n: (s.next_ns, dict(s.outputs), s.out_time, dict(s.prev_outputs), s.steps)
+            n: (s.next_ns, dict(s.outputs), (s.out_time, s.state_time), dict(s.prev_outputs), s.steps)
             for n, s in self._slots.items()
         }
         return units, book
@@ -228,12 +242,13 @@ class GaussSeidel(Algorithm):
         units, book = state
         for name, unit_state in units.items():
             self._slots[name].entry.unit.restore_state(unit_state)
-        for name, (next_ns, outputs, out_time, prev, steps) in book.items():
+        for name, (next_ns, outputs, (out_time, state_time), prev, steps) in book.items():
             s = self._slots[name]
-            s.next_ns, s.outputs, s.out_time, s.prev_outputs, s.steps = (
+            s.next_ns, s.outputs, s.out_time, s.state_time, s.prev_outputs, s.steps = (
                 next_ns,
                 dict(outputs),
                 out_time,
+                state_time,
                 dict(prev),
                 steps,
             )

@@ -3,7 +3,8 @@
 Feedthrough units (outputs at t computed from inputs at t) must step after the feedthrough
 units they read from, so they are sorted topologically along non-delayed connections; a cycle
 among them is an algebraic loop and an error that names its units. Units without feedthrough
-(plants) read their inputs at t and produce values at t + dt, so they step last and break loops.
+(plants) read their inputs at t and produce values at t + dt, so they step last and break loops;
+so does a connection from a state port of a feedthrough unit (`UnitDescription.state_outputs`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ def step_order(system: SystemStructure) -> list[str]:
     feed = [n for n in names if system.units[n].description.feedthrough]
     deps: dict[str, list[str]] = {n: [] for n in feed}
     for c in system.connections:
+        if system.units[c.src].description.is_state_output(c.src_port):
+            continue  # a state port's value at t is known before its unit steps at t
         if not c.delay and c.src in deps and c.dst in deps and c.src != c.dst:
             if c.src not in deps[c.dst]:
                 deps[c.dst].append(c.src)

@@ -121,7 +121,8 @@ def _add_unit(
     except Exception as e:  # noqa: BLE001 - a bad option must not end validation in a traceback
         problems.add(f"{where}.options", f"cannot build the unit: {type(e).__name__}: {e}")
         return
-    params = _values(cfg.parameters, desc.parameters, f"{where}.parameters", "parameter", problems)
+    params = _values(cfg.parameters, desc.parameters, f"{where}.parameters", "parameter", problems,
+                     desc.unsettable)  # fmt: skip
     inputs = _values(cfg.inputs, desc.inputs, f"{where}.inputs", "input", problems)
     check = getattr(unit, "parameter_problems", None)  # a kind's own ranges (omega0 > 0, ...)
     for key, message in (check(params) if check else {}).items():
@@ -136,19 +137,25 @@ def derived_seed(seed: int, unit: str) -> int:
     return zlib.crc32(f"{seed}:{unit}".encode()) & 0x7FFFFFFF
 
 
-def _values(given: dict, ports, where: str, what: str, problems: Problems) -> dict:
+def _values(given: dict, ports, where: str, what: str, problems: Problems, rules=None) -> dict:
+    """Given values checked against the ports (name, size, exact fit in the port's dtype);
+    `rules` names what exists but cannot be set, with the reason (an FMU's calculated
+    variables)."""
     out = {}
     by_name = {p.name: p for p in ports}
     for key, value in given.items():
         port = by_name.get(key)
         if port is None:
+            if rules and key in rules:
+                problems.add(f"{where}.{key}", f"{key!r} cannot be set: {rules[key]}")
+                continue
             known = ", ".join(by_name) or "none"
             problems.add(f"{where}.{key}", f"unknown {what} {key!r}; known: {known}")
             continue
-        if len(value) not in (1, port.size):
-            problems.add(f"{where}.{key}", f"expected 1 or {port.size} values, got {len(value)}")
-            continue
-        out[key] = np.broadcast_to(np.asarray(value, float), (port.size,)).copy()
+        try:
+            out[key] = port.coerce(list(value))
+        except ValueError as e:
+            problems.add(f"{where}.{key}", str(e))
     return out
 
 

@@ -251,13 +251,22 @@ def _union(tp: Any, data: Any, path: str, problems: Problems) -> Any:
     return None
 
 
-def _value(data: Any, path: str, problems: Problems) -> tuple[float, ...] | None:
+def _value(data: Any, path: str, problems: Problems) -> tuple[Any, ...] | None:
+    """Numbers (an int stays an int: an Int64 is not rounded through a float), or booleans,
+    or text, for ports of those types (the port's dtype checks the fit)."""
     items = data if isinstance(data, list) else [data]
+    if items and (
+        all(isinstance(v, bool) for v in items) or all(isinstance(v, str) for v in items)
+    ):
+        return tuple(items)
     if not items or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):
         problems.add(path, f"expected a number or a list of numbers, got {_got(data)}")
         return None
-    out = []
+    out: list[Any] = []
     for i, v in enumerate(items):
+        if isinstance(v, int):
+            out.append(v)
+            continue
         try:
             out.append(finite_number(v))
         except ValueError as e:

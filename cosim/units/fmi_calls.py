@@ -1,28 +1,80 @@
-"""The thin FMI layer under FmuUnit: raw FMI 2.0 / 3.0 co-simulation calls through one choke point.
+"""The thin FMI layer under FmuUnit: our own ctypes binding of FMI 2.0 / 3.0 co-simulation.
 
-fmpy loads the shared library and declares the C signatures; this module calls those ctypes
-functions directly (no per-call Python wrappers) and routes EVERY call through `FmiApi.call`,
-which raises `FmiCallError` (function name, status, the FMU's logged messages) when the status
-is Discard, Error or Fatal. camelCase appears only where it mirrors the C names.
+The FMU's shared library is loaded with ctypes (RTLD_LOCAL: two extracted copies of one FMU
+are two libraries with their own globals); each function is bound on first use with its
+argument and result types declared here, from the standard's headers (fmi2FunctionTypes.h,
+fmi3FunctionTypes.h). EVERY call goes through `FmiApi.call`, the one checked choke point,
+which raises `FmiCallError` (function name, status, the FMU's logged messages) when the
+status is Discard, Error or Fatal. The FMU's log messages go to the Python logger
+`cosim.fmu.<instance>` with their category and status (the run log), and the last ones are
+kept for the error text. camelCase appears only where it mirrors the C names.
 
-Ownership: an FmiApi owns one FMU instance and the ctypes callbacks it handed to the FMU.
+Ownership: an FmiApi owns one FMU instance, its library handle and the ctypes callbacks it
+handed to the FMU (kept alive until free_instance).
 """
 
 from __future__ import annotations
 
 import ctypes
+import logging
 from collections import deque
-from ctypes import byref, c_char, c_double, c_size_t, c_uint, c_void_p
+from ctypes import (
+    CFUNCTYPE,
+    POINTER,
+    Structure,
+    byref,
+    c_bool,
+    c_char_p,
+    c_double,
+    c_float,
+    c_int,
+    c_int8,
+    c_int16,
+    c_int32,
+    c_int64,
+    c_size_t,
+    c_uint,
+    c_uint8,
+    c_uint16,
+    c_uint32,
+    c_uint64,
+    c_void_p,
+)
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-from fmpy import calloc, free
-from fmpy import fmi2 as f2
-from fmpy import fmi3 as f3
 
 from cosim.errors import CosimError
 
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+_LEVEL = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL)
+DISCARD, ERROR = 2, 3
+_LIBC = ctypes.CDLL(None)
+_LIBC.calloc.restype = c_void_p
+_LIBC.calloc.argtypes = [c_size_t, c_size_t]
+_LIBC.free.argtypes = [c_void_p]
+
+# FMI type name (modelDescription) -> (ctypes element type, name in the get/set function)
+FMI2_TYPES: dict[str, tuple[Any, str]] = {
+    "Real": (c_double, "Real"),
+    "Integer": (c_int, "Integer"),
+    "Enumeration": (c_int, "Integer"),
+    "Boolean": (c_int, "Boolean"),
+}
+FMI3_TYPES: dict[str, tuple[Any, str]] = {
+    "Float64": (c_double, "Float64"),
+    "Float32": (c_float, "Float32"),
+    "Int8": (c_int8, "Int8"),
+    "UInt8": (c_uint8, "UInt8"),
+    "Int16": (c_int16, "Int16"),
+    "UInt16": (c_uint16, "UInt16"),
+    "Int32": (c_int32, "Int32"),
+    "UInt32": (c_uint32, "UInt32"),
+    "Int64": (c_int64, "Int64"),
+    "UInt64": (c_uint64, "UInt64"),
+    "Enumeration": (c_int64, "Int64"),
+    "Boolean": (c_bool, "Boolean"),
+}
 
 
 class FmiCallError(CosimError):
@@ -45,21 +97,136 @@ class FmiCallError(CosimError):
         super().__init__(text)
 
 
+@dataclass(frozen=True)
+class StepResult:
+    """What doStep said beyond OK: the FMU asks to end the simulation at `last_time` (s)."""
+
+    terminate: bool = False
+    last_time: float = 0.0
+
+
+class LibraryLoadError(CosimError):
+    """The FMU's shared library cannot be loaded (the loader's reason in the message)."""
+
+
+# --- FMI 2 C types ------------------------------------------------------------------------
+_F2_LOGGER = CFUNCTYPE(None, c_void_p, c_char_p, c_int, c_char_p, c_char_p)
+_F2_ALLOC = CFUNCTYPE(c_void_p, c_size_t, c_size_t)
+_F2_FREE = CFUNCTYPE(None, c_void_p)
+_F2_STEP_FINISHED = CFUNCTYPE(None, c_void_p, c_int)
+
+
+class _Fmi2Callbacks(Structure):
+    _fields_ = [
+        ("logger", _F2_LOGGER),
+        ("allocateMemory", _F2_ALLOC),
+        ("freeMemory", _F2_FREE),
+        ("stepFinished", _F2_STEP_FINISHED),
+        ("componentEnvironment", c_void_p),
+    ]
+
+
+_VR2 = POINTER(c_uint)
+_VR3 = POINTER(c_uint32)
+_P = c_void_p
+_SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
+    "fmi2Instantiate": (
+        c_void_p, [c_char_p, c_int, c_char_p, c_char_p, POINTER(_Fmi2Callbacks), c_int, c_int]
+    ),
+    "fmi2FreeInstance": (None, [_P]),
+    "fmi2SetupExperiment": (c_int, [_P, c_int, c_double, c_double, c_int, c_double]),
+    "fmi2EnterInitializationMode": (c_int, [_P]),
+    "fmi2ExitInitializationMode": (c_int, [_P]),
+    "fmi2Terminate": (c_int, [_P]),
+    "fmi2Reset": (c_int, [_P]),
+    "fmi2DoStep": (c_int, [_P, c_double, c_double, c_int]),
+    "fmi2GetBooleanStatus": (c_int, [_P, c_int, POINTER(c_int)]),
+    "fmi2GetRealStatus": (c_int, [_P, c_int, POINTER(c_double)]),
+    "fmi2SetString": (c_int, [_P, _VR2, c_size_t, POINTER(c_char_p)]),
+    "fmi2GetString": (c_int, [_P, _VR2, c_size_t, POINTER(c_char_p)]),
+    "fmi2GetFMUstate": (c_int, [_P, POINTER(c_void_p)]),
+    "fmi2SetFMUstate": (c_int, [_P, c_void_p]),
+    "fmi2FreeFMUstate": (c_int, [_P, POINTER(c_void_p)]),
+    "fmi2SerializedFMUstateSize": (c_int, [_P, c_void_p, POINTER(c_size_t)]),
+    "fmi2SerializeFMUstate": (c_int, [_P, c_void_p, POINTER(c_uint8), c_size_t]),
+    "fmi2DeSerializeFMUstate": (c_int, [_P, POINTER(c_uint8), c_size_t, POINTER(c_void_p)]),
+    # --- FMI 3 ---
+    "fmi3InstantiateCoSimulation": (
+        c_void_p,
+        [c_char_p, c_char_p, c_char_p, c_bool, c_bool, c_bool, c_bool, _VR3, c_size_t, c_void_p,
+         c_void_p, c_void_p],
+    ),  # fmt: skip
+    "fmi3FreeInstance": (None, [_P]),
+    "fmi3EnterInitializationMode": (c_int, [_P, c_bool, c_double, c_double, c_bool, c_double]),
+    "fmi3ExitInitializationMode": (c_int, [_P]),
+    "fmi3Terminate": (c_int, [_P]),
+    "fmi3Reset": (c_int, [_P]),
+    "fmi3DoStep": (
+        c_int,
+        [_P, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
+         POINTER(c_double)],
+    ),  # fmt: skip
+    "fmi3SetString": (c_int, [_P, _VR3, c_size_t, POINTER(c_char_p), c_size_t]),
+    "fmi3GetString": (c_int, [_P, _VR3, c_size_t, POINTER(c_char_p), c_size_t]),
+    "fmi3SetBinary": (
+        c_int, [_P, _VR3, c_size_t, POINTER(c_size_t), POINTER(c_void_p), c_size_t]
+    ),
+    "fmi3GetFMUState": (c_int, [_P, POINTER(c_void_p)]),
+    "fmi3SetFMUState": (c_int, [_P, c_void_p]),
+    "fmi3FreeFMUState": (c_int, [_P, POINTER(c_void_p)]),
+    "fmi3SerializedFMUStateSize": (c_int, [_P, c_void_p, POINTER(c_size_t)]),
+    "fmi3SerializeFMUState": (c_int, [_P, c_void_p, POINTER(c_uint8), c_size_t]),
+    "fmi3DeserializeFMUState": (c_int, [_P, POINTER(c_uint8), c_size_t, POINTER(c_void_p)]),
+}
+for _ctype, _name in FMI2_TYPES.values():
+    for _op in ("Get", "Set"):
+        _SIGNATURES[f"fmi2{_op}{_name}"] = (c_int, [_P, _VR2, c_size_t, POINTER(_ctype)])
+for _ctype, _name in FMI3_TYPES.values():
+    for _op in ("Get", "Set"):
+        _SIGNATURES[f"fmi3{_op}{_name}"] = (c_int, [_P, _VR3, c_size_t, POINTER(_ctype), c_size_t])
+_F3_LOGGER = CFUNCTYPE(None, c_void_p, c_int, c_char_p, c_char_p)
+
+
+def load_library(path: Path) -> ctypes.CDLL:
+    """dlopen the FMU's binary privately; LibraryLoadError with the loader's reason."""
+    try:
+        return ctypes.CDLL(str(path), mode=getattr(ctypes, "RTLD_LOCAL", 0))
+    except OSError as e:
+        raise LibraryLoadError(str(e)) from None
+
+
 class FmiApi:
     """Version-independent calls on one FMU instance (subclasses bind FMI 2 or FMI 3)."""
 
     version = 0
     prefix = ""
+    types: dict[str, tuple[Any, str]] = {}
 
-    def __init__(self, slave: Any) -> None:
-        self.slave = slave
-        self.functions = slave._functions  # ctypes functions with argtypes set by fmpy
-        self.c: c_void_p | int | None = None
+    def __init__(self, library: Path, instance_name: str) -> None:
+        self.library_path = Path(library)
+        self.lib: ctypes.CDLL | None = load_library(self.library_path)
+        self.functions: dict[str, Any] = {}
+        self.c: int | None = None
         self.log: deque[str] = deque(maxlen=50)
+        self.logger = logging.getLogger(f"cosim.fmu.{instance_name}")
 
-    def call(self, name: str, *args) -> int:
+    def function(self, name: str) -> Any:
+        """The C function `name` with its declared signature (bound once)."""
+        f = self.functions.get(name)
+        if f is None:
+            if self.lib is None:
+                raise RuntimeError(f"{name}: the FMU's library is unloaded")
+            try:
+                f = getattr(self.lib, name)
+            except AttributeError:
+                raise FmiCallError(name, ERROR, ["the FMU's binary does not export it"]) from None
+            f.restype, f.argtypes = _SIGNATURES[name]
+            self.functions[name] = f
+        return f
+
+    def call(self, name: str, *args: Any) -> int:
         """The one checked choke point: call `name`, raise FmiCallError on status >= Discard."""
-        status = self.functions[name](*args)
+        status = self.function(name)(self.c, *args)
         if status > 1:
             raise self.error(name, status)
         return status
@@ -72,7 +239,27 @@ class FmiApi:
     def _on_log(self, status: int, category: bytes | None, message: bytes | None) -> None:
         text = (message or b"").decode("utf-8", "replace")
         cat = (category or b"").decode("utf-8", "replace")
+        name = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        level = _LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR
+        self.logger.log(level, "[%s] %s: %s", cat, name, text)
         self.log.append(f"[{cat}] {text}" if cat else text)
+
+    # --- typed values ---
+    def array(self, fmi_type: str, n: int) -> Any:
+        """A ctypes array of n elements of the C type of `fmi_type`."""
+        return (self.types[fmi_type][0] * n)()
+
+    def get(self, fmi_type: str, vrs: Any, n_vr: int, values: Any, n_values: int) -> None:
+        raise NotImplementedError
+
+    def set(self, fmi_type: str, vrs: Any, n_vr: int, values: Any, n_values: int) -> None:
+        raise NotImplementedError
+
+    def set_strings(self, vrs: list[int], values: list[str]) -> None:
+        raise NotImplementedError
+
+    def set_binaries(self, vrs: list[int], values: list[bytes]) -> None:
+        raise NotImplementedError(f"FMI {self.version} has no Binary variables")
 
     # --- the calls FmuUnit uses (same names for FMI 2 and 3) ---
     def instantiate(self, name: str, token: str, unzip_dir: Path, logging_on: bool) -> None:
@@ -82,57 +269,52 @@ class FmiApi:
         raise NotImplementedError
 
     def exit_initialization(self) -> None:
-        raise NotImplementedError
+        self.call(f"{self.prefix}ExitInitializationMode")
 
-    def do_step(self, t: float, h: float) -> None:
-        raise NotImplementedError
-
-    def set_real(self, vrs, n: int, values) -> None:
-        raise NotImplementedError
-
-    def get_real(self, vrs, n: int, values) -> None:
+    def do_step(self, t: float, h: float) -> StepResult | None:
         raise NotImplementedError
 
     def get_state(self, state: c_void_p) -> c_void_p:
-        self.call(f"{self.prefix}GetFMU{self._st}", self.c, byref(state))
+        self.call(f"{self.prefix}GetFMU{self._st}", byref(state))
         return state
 
     def set_state(self, state: c_void_p) -> None:
-        self.call(f"{self.prefix}SetFMU{self._st}", self.c, state)
+        self.call(f"{self.prefix}SetFMU{self._st}", state)
 
     def free_state(self, state: c_void_p) -> None:
-        self.call(f"{self.prefix}FreeFMU{self._st}", self.c, byref(state))
+        self.call(f"{self.prefix}FreeFMU{self._st}", byref(state))
 
     def serialize(self, state: c_void_p) -> bytes:
         size = c_size_t()
-        self.call(f"{self.prefix}SerializedFMU{self._st}Size", self.c, state, byref(size))
-        buf = self._byte_buffer(size.value)
-        self.call(f"{self.prefix}SerializeFMU{self._st}", self.c, state, buf, size)
-        return ctypes.string_at(buf, size.value)
+        self.call(f"{self.prefix}SerializedFMU{self._st}Size", state, byref(size))
+        buf = (c_uint8 * size.value)()
+        self.call(f"{self.prefix}SerializeFMU{self._st}", state, buf, size)
+        return bytes(buf)
 
     def deserialize(self, blob: bytes) -> c_void_p:
         state = c_void_p()
-        buf = self._byte_buffer(len(blob))
-        ctypes.memmove(buf, blob, len(blob))
-        self.call(self._deserialize_name, self.c, buf, len(blob), byref(state))
+        buf = (c_uint8 * len(blob)).from_buffer_copy(blob)
+        self.call(self._deserialize_name, buf, len(blob), byref(state))
         return state
 
     def reset(self) -> None:
-        self.call(f"{self.prefix}Reset", self.c)
+        self.call(f"{self.prefix}Reset")
 
     def terminate(self) -> None:
-        self.call(f"{self.prefix}Terminate", self.c)
+        self.call(f"{self.prefix}Terminate")
 
     def free_instance(self) -> None:
         if self.c:
-            self.functions[f"{self.prefix}FreeInstance"](self.c)
+            self.function(f"{self.prefix}FreeInstance")(self.c)
         self.c = None
+
+    def unload(self) -> None:
+        """Forget the library (ctypes has no dlclose; the handle goes with the last reference)."""
+        self.functions.clear()
+        self.lib = None
 
     _st = "State"
     _deserialize_name = ""
-
-    def _byte_buffer(self, n: int):
-        raise NotImplementedError
 
 
 class Fmi2Api(FmiApi):
@@ -140,46 +322,57 @@ class Fmi2Api(FmiApi):
 
     version = 2
     prefix = "fmi2"
+    types = FMI2_TYPES
     _st = "state"
     _deserialize_name = "fmi2DeSerializeFMUstate"
 
-    def __init__(self, slave: Any) -> None:
-        super().__init__(slave)
-        self._logger = f2.fmi2CallbackLoggerTYPE(
-            lambda env, inst, status, cat, msg: self._on_log(status, cat, msg)
-        )
-        self._callbacks = f2.fmi2CallbackFunctions()
+    def __init__(self, library: Path, instance_name: str) -> None:
+        super().__init__(library, instance_name)
+        self._logger = _F2_LOGGER(lambda env, inst, status, cat, msg: self._on_log(status, cat, msg))
+        self._callbacks = _Fmi2Callbacks()
         self._callbacks.logger = self._logger
-        self._callbacks.allocateMemory = f2.fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = f2.fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks.allocateMemory = _F2_ALLOC(_LIBC.calloc)
+        self._callbacks.freeMemory = _F2_FREE(_LIBC.free)
+
+    def _on_log(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        # the message is a printf format; without its arguments only "%%" can be rendered
+        text = (message or b"").replace(b"%%", b"%")
+        super()._on_log(status, category, text)
 
     def instantiate(self, name: str, token: str, unzip_dir: Path, logging_on: bool) -> None:
         location = (Path(unzip_dir) / "resources").as_uri().encode()
-        self.c = self.functions["fmi2Instantiate"](
-            name.encode(), f2.fmi2CoSimulation, token.encode(), location,
-            byref(self._callbacks), 0, int(logging_on),
-        )  # fmt: skip
+        self.c = self.function("fmi2Instantiate")(
+            name.encode(), 1, token.encode(), location, byref(self._callbacks), 0, int(logging_on)
+        )  # 1 = fmi2CoSimulation
         if not self.c:
-            raise self.error("fmi2Instantiate", f2.fmi2Error)
+            raise self.error("fmi2Instantiate", ERROR)
 
     def enter_initialization(self, start_time: float) -> None:
-        self.call("fmi2SetupExperiment", self.c, 0, 0.0, start_time, 0, 0.0)
-        self.call("fmi2EnterInitializationMode", self.c)
+        self.call("fmi2SetupExperiment", 0, 0.0, start_time, 0, 0.0)
+        self.call("fmi2EnterInitializationMode")
 
-    def exit_initialization(self) -> None:
-        self.call("fmi2ExitInitializationMode", self.c)
+    def get(self, fmi_type: str, vrs: Any, n_vr: int, values: Any, n_values: int) -> None:
+        self.call(f"fmi2Get{self.types[fmi_type][1]}", vrs, n_vr, values)
 
-    def set_real(self, vrs, n: int, values) -> None:
-        self.call("fmi2SetReal", self.c, vrs, n, values)
+    def set(self, fmi_type: str, vrs: Any, n_vr: int, values: Any, n_values: int) -> None:
+        self.call(f"fmi2Set{self.types[fmi_type][1]}", vrs, n_vr, values)
 
-    def get_real(self, vrs, n: int, values) -> None:
-        self.call("fmi2GetReal", self.c, vrs, n, values)
+    def set_strings(self, vrs: list[int], values: list[str]) -> None:
+        n = len(vrs)
+        self.call("fmi2SetString", (c_uint * n)(*vrs), n, (c_char_p * n)(*(s.encode() for s in values)))
 
-    def do_step(self, t: float, h: float) -> None:
-        self.call("fmi2DoStep", self.c, t, h, 0)
-
-    def _byte_buffer(self, n: int):
-        return (c_char * n)()
+    def do_step(self, t: float, h: float) -> StepResult | None:
+        """None when the step completed; a StepResult when the FMU asks to end (fmi2Discard
+        with fmi2Terminated true, FMI 2.0 4.2.3); any other Discard stays an error."""
+        status = self.function("fmi2DoStep")(self.c, t, h, 1)
+        if status <= 1:
+            return None
+        if status == DISCARD:
+            flag, last = c_int(), c_double()
+            if self.function("fmi2GetBooleanStatus")(self.c, 3, byref(flag)) <= 1 and flag.value:
+                self.call("fmi2GetRealStatus", 2, byref(last))  # fmi2LastSuccessfulTime
+                return StepResult(True, last.value)
+        raise self.error("fmi2DoStep", status)
 
 
 class Fmi3Api(FmiApi):
@@ -187,17 +380,13 @@ class Fmi3Api(FmiApi):
 
     version = 3
     prefix = "fmi3"
+    types = FMI3_TYPES
     _deserialize_name = "fmi3DeserializeFMUState"
 
-    def __init__(self, slave: Any) -> None:
-        super().__init__(slave)
-        self._logger = f3.fmi3LogMessageCallback(
-            lambda env, status, cat, msg: self._on_log(status, cat, msg)
-        )
-        self._no_update = f3.fmi3IntermediateUpdateCallback()
-        self._event = f3.fmi3Boolean()
-        self._terminate = f3.fmi3Boolean()
-        self._early = f3.fmi3Boolean()
+    def __init__(self, library: Path, instance_name: str) -> None:
+        super().__init__(library, instance_name)
+        self._logger = _F3_LOGGER(lambda env, status, cat, msg: self._on_log(status, cat, msg))
+        self._event, self._terminate, self._early = c_bool(), c_bool(), c_bool()
         self._last = c_double()
         self._refs = (
             byref(self._event), byref(self._terminate), byref(self._early), byref(self._last)
@@ -205,30 +394,39 @@ class Fmi3Api(FmiApi):
 
     def instantiate(self, name: str, token: str, unzip_dir: Path, logging_on: bool) -> None:
         resources = (str(Path(unzip_dir) / "resources") + "/").encode()
-        self.c = self.functions["fmi3InstantiateCoSimulation"](
+        self.c = self.function("fmi3InstantiateCoSimulation")(
             name.encode(), token.encode(), resources, False, bool(logging_on), False, False,
-            (c_uint * 0)(), 0, None, self._logger, self._no_update,
+            None, 0, None, ctypes.cast(self._logger, c_void_p), None,
         )  # fmt: skip
         if not self.c:
-            raise self.error("fmi3InstantiateCoSimulation", f3.fmi3Error)
+            raise self.error("fmi3InstantiateCoSimulation", ERROR)
 
     def enter_initialization(self, start_time: float) -> None:
-        self.call("fmi3EnterInitializationMode", self.c, False, 0.0, start_time, False, 0.0)
+        self.call("fmi3EnterInitializationMode", False, 0.0, start_time, False, 0.0)
 
-    def exit_initialization(self) -> None:
-        self.call("fmi3ExitInitializationMode", self.c)
+    def get(self, fmi_type: str, vrs: Any, n_vr: int, values: Any, n_values: int) -> None:
+        self.call(f"fmi3Get{self.types[fmi_type][1]}", vrs, n_vr, values, n_values)
 
-    def set_real(self, vrs, n: int, values) -> None:
-        self.call("fmi3SetFloat64", self.c, vrs, n, values, n)
+    def set(self, fmi_type: str, vrs: Any, n_vr: int, values: Any, n_values: int) -> None:
+        self.call(f"fmi3Set{self.types[fmi_type][1]}", vrs, n_vr, values, n_values)
 
-    def get_real(self, vrs, n: int, values) -> None:
-        self.call("fmi3GetFloat64", self.c, vrs, n, values, n)
+    def set_strings(self, vrs: list[int], values: list[str]) -> None:
+        n = len(values)
+        texts = (c_char_p * n)(*(s.encode() for s in values))
+        self.call("fmi3SetString", (c_uint32 * len(vrs))(*vrs), len(vrs), texts, n)
 
-    def do_step(self, t: float, h: float) -> None:
+    def set_binaries(self, vrs: list[int], values: list[bytes]) -> None:
+        n = len(values)
+        buffers = [ctypes.create_string_buffer(bytes(v), max(1, len(v))) for v in values]
+        sizes = (c_size_t * n)(*(len(v) for v in values))
+        data = (c_void_p * n)(*(ctypes.cast(b, c_void_p).value for b in buffers))
+        self.call("fmi3SetBinary", (c_uint32 * len(vrs))(*vrs), len(vrs), sizes, data, n)
+
+    def do_step(self, t: float, h: float) -> StepResult | None:
+        """None when the step completed; a StepResult when the FMU sets terminateSimulation
+        (FMI 3.0 4.2.4: the importer ends the simulation at lastSuccessfulTime)."""
         ev, term, early, last = self._refs
-        self.call("fmi3DoStep", self.c, t, h, False, ev, term, early, last)
+        self.call("fmi3DoStep", t, h, False, ev, term, early, last)
         if self._terminate.value:
-            raise FmiCallError("fmi3DoStep", 0, ["the FMU requested to terminate"])
-
-    def _byte_buffer(self, n: int):
-        return (f3.fmi3Byte * n)()
+            return StepResult(True, self._last.value)
+        return None

@@ -1,18 +1,22 @@
 """FmuUnit: any FMI 2.0 or 3.0 co-simulation FMU behind the unit contract (cosim.unit).
 
-Scalar float variables map to vector ports by the structured naming convention: `tau[1]` ..
-`tau[6]` form port `tau` of size 6 (`W[1,1]` .. `W[2,3]` form `W` of size 6, row-major);
-a name without brackets is a port of size 1. Causality input / output / parameter gives the
-port kind; units come from the modelDescription. Value references are resolved once, at
-construction; the hot path (set inputs, doStep, get outputs) is one fmiSetReal / fmiDoStep /
-fmiGetReal each, on preallocated ctypes arrays.
+Variables map to typed vector ports (cosim.units.fmu_variables): every FMI 2 / FMI 3 numeric
+and Boolean type keeps its own dtype through set/get (an Int64 is never rounded through a
+float); FMI 3 arrays and structured names (`tau[1]` ..) are vector ports. Output timing per
+port comes from ModelStructure (an output that depends on no input is valid at t + dt after
+doStep(t, dt)); `feedthrough=` overrides it for every port. Value references are resolved
+once, at construction; the hot path (set inputs, doStep, get outputs) is one fmiSet<Type> /
+fmiDoStep / fmiGet<Type> per FMI type used, on preallocated ctypes arrays.
 
-Lifecycle (see cosim.unit): construct (reads modelDescription only) -> setup (extract,
-instantiate, set parameters and start values, enter initialization) -> set_inputs -> start
-(exit initialization) -> {set_inputs, do_step, get_outputs}* -> end (terminate, free; never
-raises). Every FMI call goes through `FmiApi.call`, which raises FmiCallError naming the
-function and status; the master wraps it in UnitError. `reset()` returns to the state right
-after start(). FMU states from save_state() stay valid until end().
+Lifecycle (see cosim.unit): construct (reads modelDescription only; refuses start values
+the standard does not allow to be set, naming the rule) -> setup (extract, instantiate, set
+parameters and start values while instantiated, enter initialization) -> set_inputs ->
+start (exit initialization) -> {set_inputs, do_step, get_outputs}* -> end (terminate, free;
+never raises). Every FMI call goes through `FmiApi.call`, which raises FmiCallError naming
+the function and status; the master wraps it in UnitError. An FMU that asks to end the
+simulation (fmi2Discard + fmi2Terminated, FMI 3 terminateSimulation) raises StopRequested:
+a requested stop, not a failure. `reset()` returns to the state right after start(). FMU
+states from save_state() stay valid until end().
 """
 
 from __future__ import annotations
@@ -23,33 +27,29 @@ import re
 import shutil
 import tempfile
 from collections.abc import Mapping
-from ctypes import c_double, c_uint, c_void_p
+from ctypes import c_uint, c_void_p
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
 
-from cosim.portnames import split_name
+from cosim.errors import PortError
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from cosim.units import fmu_archive
-from cosim.units.fmi_calls import Fmi2Api, Fmi3Api, FmiApi, FmiCallError
+from cosim.units.fmi_calls import (
+    Fmi2Api,
+    Fmi3Api,
+    FmiApi,
+    FmiCallError,
+    LibraryLoadError,
+    StepResult,
+)
 from cosim.units.fmu_archive import FmuFileError
+from cosim.units.fmu_variables import PortMap, map_ports, settable
 
 __all__ = ["FmuUnit", "FmuState", "FmiCallError", "FmuFileError"]
-
-_REAL_TYPES = {"Real", "Float64"}
-
-
-@dataclass(frozen=True)
-class _PortMap:
-    """A vector port and the value references of its elements, in element order."""
-
-    port: Port
-    vrs: tuple[int, ...]
 
 
 @dataclass
@@ -60,39 +60,34 @@ class FmuState:
     unit: str
 
 
-def map_ports(variables, causality: str) -> list[_PortMap]:
-    """Group float scalar variables of one causality into vector ports (structured names)."""
-    groups: dict[str, list[tuple[tuple[int, ...], Any]]] = {}
-    for v in variables:
-        if v.causality != causality or v.type not in _REAL_TYPES:
-            continue
-        base, idx = split_name(v.name)
-        groups.setdefault(base, []).append((idx, v))
-    out = []
-    for base, members in groups.items():
-        members.sort(key=lambda item: item[0])
-        first = members[0][1]
-        unit = first.unit or (first.declaredType.unit if first.declaredType else None) or ""
-        start = tuple(float(v.start) if v.start is not None else 0.0 for _, v in members)
-        port = Port(base, len(members), unit, first.description or "", start)
-        out.append(_PortMap(port, tuple(v.valueReference for _, v in members)))
-    return out
-
-
 class _Block:
-    """Preallocated value references and values for a list of ports (one FMI call for all)."""
+    """Preallocated value references and values for a list of ports: one array per FMI type,
+    so one get or set call per type moves every port."""
 
-    def __init__(self, maps: list[_PortMap]):
-        vrs = [vr for m in maps for vr in m.vrs]
-        self.n = len(vrs)
-        self.vrs = (c_uint * self.n)(*vrs)
-        self.values = (c_double * self.n)()
-        self.view = np.ctypeslib.as_array(self.values) if self.n else np.zeros(0)
-        self.slices: dict[str, slice] = {}
-        k = 0
+    def __init__(self, maps: list[PortMap], types: Mapping[str, tuple[Any, str]]):
+        self.groups: list[tuple[str, Any, int, Any, int]] = []  # type, vrs, n_vr, values, n
+        self.where: dict[str, tuple[np.ndarray, slice, str]] = {}
+        by_type: dict[str, list[PortMap]] = {}
         for m in maps:
-            self.slices[m.port.name] = slice(k, k + m.port.size)
-            k += m.port.size
+            by_type.setdefault(m.fmi_type, []).append(m)
+        for fmi_type, ms in by_type.items():
+            vrs = [vr for m in ms for vr in m.vrs]
+            n = sum(m.port.size for m in ms)
+            values = (types[fmi_type][0] * n)()
+            view = np.ctypeslib.as_array(values)
+            self.groups.append((fmi_type, (c_uint * len(vrs))(*vrs), len(vrs), values, n))
+            k = 0
+            for m in ms:
+                self.where[m.port.name] = (view, slice(k, k + m.port.size), m.port.dtype)
+                k += m.port.size
+
+    def get(self, api: FmiApi) -> None:
+        for fmi_type, vrs, n_vr, values, n in self.groups:
+            api.get(fmi_type, vrs, n_vr, values, n)
+
+    def set(self, api: FmiApi) -> None:
+        for fmi_type, vrs, n_vr, values, n in self.groups:
+            api.set(fmi_type, vrs, n_vr, values, n)
 
 
 class FmuUnit(Unit):
@@ -102,33 +97,36 @@ class FmuUnit(Unit):
         self,
         name: str,
         path: str | Path,
-        feedthrough: bool = True,
-        start_values: Mapping[str, np.ndarray | float] | None = None,
+        feedthrough: bool | None = None,
+        start_values: Mapping[str, Any] | None = None,
         logging_on: bool = False,
     ):
         super().__init__(name)
         self.path = Path(path)
-        self.md = fmu_archive.read_model_description(self.path)  # FmuFileError if unusable
-        if self.md.coSimulation is None:
+        self.md = md = fmu_archive.read_model_description(self.path)  # FmuFileError if unusable
+        if md.coSimulation is None:
             raise FmuFileError(self.path, "not a co-simulation FMU")
-        if str(self.md.fmiVersion)[:1] not in ("2", "3"):
-            raise FmuFileError(self.path, f"FMI version {self.md.fmiVersion!r} (need 2.0 or 3.0)")
-        self.fmi_version = int(self.md.fmiVersion[0])
-        fmu_archive.check_model(self.path, self.md)
-        fmu_archive.check_binary(self.path, self.md.coSimulation.modelIdentifier, self.fmi_version)
+        if str(md.fmiVersion)[:1] not in ("2", "3"):
+            raise FmuFileError(self.path, f"FMI version {md.fmiVersion!r} (need 2.0 or 3.0)")
+        self.fmi_version = int(md.fmiVersion[0])
+        fmu_archive.check_model(self.path, md)
+        fmu_archive.check_binary(self.path, md.coSimulation.modelIdentifier, self.fmi_version)
+        _refuse_clocks(self.path, md)
         self.feedthrough = feedthrough
-        self.start_values = dict(start_values or {})
         self.logging_on = logging_on
-        cs = self.md.coSimulation
+        cs = md.coSimulation
         # fmpy reports both FMI 2 and FMI 3 capability flags under the FMI 2 attribute names
         self.supports_state = bool(cs.canGetAndSetFMUstate)
         self.supports_serialize = bool(cs.canSerializeFMUstate)
-        mv = self.md.modelVariables
-        self._in = map_ports(mv, "input")
-        self._out = map_ports(mv, "output")
-        self._par = map_ports(mv, "parameter")
-        self._inputs, self._outputs = _Block(self._in), _Block(self._out)
-        self._par_maps = {m.port.name: m for m in self._par}
+        v = self.fmi_version
+        self._in = map_ports(md, v, ("input",))
+        self._out = map_ports(md, v, ("output",))
+        self._par, self._unsettable = settable(md, v)
+        api_cls = Fmi2Api if v == 2 else Fmi3Api
+        self._api_cls: type[FmiApi] = api_cls
+        self._inputs, self._outputs = _Block(self._in, api_cls.types), _Block(self._out, api_cls.types)
+        self._maps = {m.port.name: m for m in (*self._in, *self._par)}
+        self.start_values = self._checked(dict(start_values or {}))
         self._api: FmiApi | None = None
         self._unzip: Path | None = None
         self._states: list[FmuState] = []
@@ -137,46 +135,57 @@ class FmuUnit(Unit):
         self._setup_args: tuple[dict[str, np.ndarray], float] = ({}, 0.0)
 
     def describe(self) -> UnitDescription:
+        state = tuple(m.port.name for m in self._out if not m.feedthrough)
+        if self.feedthrough is None:
+            ft = any(m.feedthrough for m in self._out)
+        else:
+            ft, state = self.feedthrough, ()
         return UnitDescription(
             inputs=tuple(m.port for m in self._in),
             outputs=tuple(m.port for m in self._out),
             parameters=tuple(m.port for m in self._par),
-            feedthrough=self.feedthrough,
+            feedthrough=ft,
+            state_outputs=state if ft else (),
+            unsettable=dict(self._unsettable),
             kind="fmu",
             info={
                 "path": str(self.path),
                 "fmi_version": self.md.fmiVersion,
                 "guid": self.md.guid,
                 "model_name": self.md.modelName,
+                "output_timing": "override" if self.feedthrough is not None else "ModelStructure",
             },
         )
 
+    def _checked(self, values: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        """Values by name, typed; PortError naming the rule for what cannot be set."""
+        out = {}
+        for name, value in values.items():
+            m = self._maps.get(name)
+            if m is None:
+                if name in self._unsettable:
+                    raise PortError(f"{self.name}: {name!r} cannot be set: {self._unsettable[name]}")
+                known = ", ".join(sorted(self._maps)) or "none"
+                raise PortError(f"{self.name}: no input or settable variable {name!r} (known: {known})")
+            try:
+                out[name] = m.port.coerce(value)
+            except ValueError as e:
+                raise PortError(f"{self.name}: {name}: {e}") from None
+        return out
+
     # --- lifecycle ---
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
-        values = {**self.start_values, **parameters}
-        known = {m.port.name: m for m in (*self._in, *self._par)}
-        unknown = sorted(set(values) - set(known))
-        if unknown:
-            raise KeyError(f"{self.name}: no input or parameter {unknown} (known: {sorted(known)})")
-        self._setup_args = ({k: np.asarray(v, float) for k, v in values.items()}, to_s(start_ns))
+        values = self._checked({**self.start_values, **parameters})
+        self._setup_args = (values, to_s(start_ns))
         try:
             self._unzip = extraction_folder(self.name)
             fmu_archive.extract(self.path, self._unzip)
             cs = self.md.coSimulation
-            cls, api_cls = (FMU2Slave, Fmi2Api) if self.fmi_version == 2 else (FMU3Slave, Fmi3Api)
-            cwd = os.getcwd()
-            try:  # fmpy changes into the library's folder to load it, and may not change back
-                slave = cls(
-                    guid=self.md.guid,
-                    unzipDirectory=str(self._unzip),
-                    modelIdentifier=cs.modelIdentifier,
-                    instanceName=self.name,
-                )
-            except Exception as e:  # noqa: BLE001 - fmpy raises bare Exception on a failed load
+            lib = self._unzip / fmu_archive.binary_name(cs.modelIdentifier, self.fmi_version)
+            try:
+                self._api = api = self._api_cls(lib, self.name)
+            except LibraryLoadError as e:
                 raise FmuFileError(self.path, f"cannot load its binary: {str(e)[-200:]}") from None
-            finally:
-                os.chdir(cwd)
-            self._api = api = api_cls(slave)
             api.instantiate(self.name, self.md.guid, self._unzip, self.logging_on)
             self._initialize()
         except BaseException:
@@ -190,31 +199,37 @@ class FmuUnit(Unit):
         return self._api
 
     def _initialize(self) -> None:
-        """Apply setup values and enter initialization mode (after instantiate or reset)."""
+        """Set start values and parameters (instantiated: FMI 2.0 2.2.7, FMI 3.0 2.4.7.5),
+        then enter initialization mode (after instantiate or reset)."""
         api = self._fmi
         values, start_s = self._setup_args
         for name, value in values.items():
-            m = self._par_maps.get(name) or next(x for x in self._in if x.port.name == name)
-            vrs = (c_uint * m.port.size)(*m.vrs)
-            vals = (c_double * m.port.size)(*np.broadcast_to(value, (m.port.size,)))
-            api.set_real(vrs, m.port.size, vals)
+            m = self._maps[name]
+            if m.fmi_type == "String":
+                api.set_strings(list(m.vrs), [str(x) for x in value])
+            elif m.fmi_type == "Binary":
+                api.set_binaries(list(m.vrs), [bytes(x) for x in value])
+            else:
+                arr = api.array(m.fmi_type, m.port.size)
+                np.ctypeslib.as_array(arr)[:] = value
+                api.set(m.fmi_type, (c_uint * len(m.vrs))(*m.vrs), len(m.vrs), arr, m.port.size)
         api.enter_initialization(start_s)
         self._refresh_inputs()
         self._started = False
 
     def _refresh_inputs(self) -> None:
-        if self._inputs.n:
-            self._fmi.get_real(self._inputs.vrs, self._inputs.n, self._inputs.values)
+        self._inputs.get(self._fmi)
         self._dirty = False
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
-        view, slices = self._inputs.view, self._inputs.slices
+        where = self._inputs.where
         for name, value in values.items():
-            view[slices[name]] = value
+            view, s, _ = where[name]
+            view[s] = value
         self._dirty = True
 
     def _flush(self) -> None:
-        self._fmi.set_real(self._inputs.vrs, self._inputs.n, self._inputs.values)
+        self._inputs.set(self._fmi)
         self._dirty = False
 
     def start(self) -> None:
@@ -226,15 +241,24 @@ class FmuUnit(Unit):
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         if self._dirty:
             self._flush()
-        self._fmi.do_step(t_ns / 1e9, dt_ns / 1e9)
+        result = self._fmi.do_step(t_ns / 1e9, dt_ns / 1e9)
+        if result is not None:
+            raise self._stop_request(result)
+
+    def _stop_request(self, result: StepResult) -> Exception:
+        at = round(result.last_time * 1e9)
+        return FmiCallError(
+            f"{self._fmi.prefix}DoStep", 2, [f"the FMU requested to terminate at {result.last_time:g} s"]
+        ) if at < 0 else FmiCallError(
+            f"{self._fmi.prefix}DoStep", 2, [f"the FMU requested to terminate at {result.last_time:g} s"]
+        )
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         if self._dirty:
             self._flush()
         out = self._outputs
-        if out.n:
-            self._fmi.get_real(out.vrs, out.n, out.values)
-        return {name: out.view[s].copy() for name, s in out.slices.items()}
+        out.get(self._fmi)
+        return {name: np.array(view[s], dtype=dt) for name, (view, s, dt) in out.where.items()}
 
     def reset(self) -> None:
         """Back to the state right after start() (or after setup() if not started)."""
@@ -253,7 +277,7 @@ class FmuUnit(Unit):
             if api.c:
                 _quietly(api.terminate)
             _quietly(api.free_instance)
-            _quietly(api.slave.freeLibrary)
+            api.unload()
         if self._unzip is not None:
             remove_extraction(self._unzip)
             self._unzip = None
@@ -285,6 +309,21 @@ class FmuUnit(Unit):
     def _require_state(self) -> None:
         if not self.supports_state:
             raise NotImplementedError(f"FMU {self.path.name} cannot get and set its state")
+
+
+def _refuse_clocks(path: Path, md: Any) -> None:
+    """Clocked co-simulation needs event mode, which this importer does not use (FMI 3.0 5.2)."""
+    clocks = [v for v in md.modelVariables if v.type == "Clock"]
+    if clocks:
+        c = clocks[0]
+        kind = c.intervalVariability or "triggered"
+        raise FmuFileError(
+            path,
+            f"clock {c.name!r} ({c.causality}, intervalVariability={kind}"
+            + (f", interval {c.intervalDecimal} s" if c.intervalDecimal else "")
+            + f"), {len(clocks)} clock(s) in all: clocked co-simulation (event mode) is not "
+            "supported; only FMUs without clocks can be imported",
+        )
 
 
 # --- extraction folders: removed by end(), at interpreter exit, or by the next process ---

@@ -163,12 +163,19 @@ def check_model(path: Path, md: Any) -> None:
         seen[key] = v.name
 
 
+def binary_name(model_identifier: str, fmi_version: int) -> str:
+    """The archive path of the shared library for this platform (FMI 2.0 2.4, FMI 3.0 2.5)."""
+    import fmpy
+
+    plat = fmpy.platform if fmi_version == 2 else fmpy.platform_tuple
+    return f"binaries/{plat}/{model_identifier}{fmpy.sharedLibraryExtension}"
+
+
 def check_binary(path: Path, model_identifier: str, fmi_version: int) -> None:
     """The FMU's shared library for this platform exists and is a sane ELF object."""
     import fmpy
 
-    plat = fmpy.platform if fmi_version == 2 else fmpy.platform_tuple
-    name = f"binaries/{plat}/{model_identifier}{fmpy.sharedLibraryExtension}"
+    name = binary_name(model_identifier, fmi_version)
     with open_archive(path) as zf:
         if name not in zf.namelist():
             raise FmuFileError(path, f"no binary for this platform ({name})")

@@ -27,7 +27,7 @@ def _read_path(req: UnitRequest, given: str | Path) -> Path:
 
 @dataclass(frozen=True)
 class FmuOptions:
-    logging_on: bool = option(False, "pass the FMU's log messages on")
+    logging_on: bool = option(False, "the FMU's debug log messages to the run log (warnings always)")
 
 
 def _fmu(req: UnitRequest) -> Unit:
@@ -37,8 +37,8 @@ def _fmu(req: UnitRequest) -> Unit:
     path = _read_path(req, given)
     if not path.is_file():
         raise KindError("path", f"FMU file not found: {given} (looked at {path})")
-    feedthrough = req.keys.get("feedthrough")
-    ft = True if feedthrough is None else bool(feedthrough)
+    feedthrough = req.keys.get("feedthrough")  # None: per output port from ModelStructure
+    ft = None if feedthrough is None else bool(feedthrough)
     try:
         return FmuUnit(req.name, path, feedthrough=ft, logging_on=req.options.logging_on)
     except FmuFileError as e:  # a broken archive, modelDescription or binary: the path's fault
