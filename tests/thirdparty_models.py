@@ -47,7 +47,7 @@ class Model:
     description: str
     variables: tuple[Var, ...]
     stop: float = 1.0
-    step: float = 0.1
+    step: float = 0.125  # binary fractions: fmpy's steps (differences of n h) are then exact
     resources: dict[str, str] = field(default_factory=dict)
     fmi: tuple[int, ...] = (2, 3)
 
@@ -101,7 +101,7 @@ MODELS = {
                 Var("k", "Float64", "parameter", "fixed", "exact", 1.0),
             ),
             stop=10.0,
-            step=0.1,
+            step=0.125,
         ),
         Model(
             "bouncing",
@@ -116,7 +116,7 @@ MODELS = {
                 Var("bounces", "Int32", "output", "discrete", "exact", 0, depends=()),
             ),
             stop=3.0,
-            step=0.01,
+            step=1 / 64,
         ),
         Model(
             "stair",
@@ -157,7 +157,7 @@ MODELS = {
                 Var("y", "Float64", "output", "continuous", "calculated", dims=(2,), depends=()),
             ),  # fmt: skip
             stop=2.0,
-            step=0.05,
+            step=0.0625,
         ),
         Model(
             "clocked",

@@ -31,11 +31,22 @@ typedef struct {
 #define I(c) ((Instance *)(c))
 static const char MAGIC[8] = "TFMU2st";
 
+/* the logger's message is a printf format: pass the text with every '%' doubled, no arguments */
+static void emit(Instance *i, fmi2Status status, const char *category, const char *text) {
+    char format[1024];
+    size_t k = 0;
+    for (const char *p = text; *p && k + 2 < sizeof format; p++) {
+        if (*p == '%') format[k++] = '%';
+        format[k++] = *p;
+    }
+    format[k] = 0;
+    if (i->cb.logger) i->cb.logger(i->cb.componentEnvironment, i->name, status, category, format);
+}
+
 static void glue_log(void *inst, int status, const char *category, const char *message) {
     Instance *i = inst;
     if (!i->logging && status < fmi2Warning) return;
-    if (i->cb.logger) i->cb.logger(i->cb.componentEnvironment, i->name, (fmi2Status)status,
-                                   category, "%s", message);
+    emit(i, (fmi2Status)status, category, message);
 }
 
 static fmi2Status fail(Instance *i, const char *fmt, ...) {
@@ -44,8 +55,7 @@ static fmi2Status fail(Instance *i, const char *fmt, ...) {
     va_start(ap, fmt);
     vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
-    if (i->cb.logger) i->cb.logger(i->cb.componentEnvironment, i->name, fmi2Error,
-                                   "logStatusError", "%s", text);
+    emit(i, fmi2Error, "logStatusError", text);
     return fmi2Error;
 }
 

@@ -1,0 +1,270 @@
+"""Third-party FMUs (built here from tests/thirdparty_fmus/*.c) through our master against
+fmpy.simulate_fmu with the same step size, FMI 2 and FMI 3: equal at every output time.
+
+    scenario.yaml --plan_scenario--> master (GaussSeidel) --CsvRecorder--> timeseries.csv
+    the same .fmu --fmpy.simulate_fmu(step_size=h, output_interval=h)--> reference rows
+
+The models are deterministic (fixed-step Euler inside the FMU), so equal means bit-equal; the
+steps are binary fractions (1/8 s, 1/64 s) because fmpy steps by differences of n h, which
+for h = 0.1 differ from 0.1 in the last bits.
+"""
+
+from __future__ import annotations
+
+import logging
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from thirdparty_build import build
+from thirdparty_models import MODELS
+
+from cosim.errors import ScenarioError
+from cosim.execution import Execution
+from cosim.recording import read_csv
+from cosim.run import run_plan
+from cosim.scenario.apply import plan_scenario
+from cosim.system import SystemStructure
+from cosim.units.fmi_calls import FmiCallError
+from cosim.units.fmu import FmuFileError, FmuUnit
+
+BOTH = [2, 3]
+
+
+def run_scenario(tmp_path, units: str, stop: float, step: float, extra: str = ""):
+    """Write and run a scenario holding `units` (YAML text); the recorded Recording."""
+    path = tmp_path / "s.yaml"
+    path.write_text(f"time: {{stop: {stop}, step: {step}}}\nunits:\n{units}{extra}")
+    plan = plan_scenario(path, [tmp_path, build("dahlquist", 2).parent.parent])
+    result = run_plan(plan, tmp_path / "out", progress=False)
+    return read_csv(result.csv)
+
+
+def reference(path, stop: float, step: float, **kw):
+    return fmpy.simulate_fmu(
+        str(path), step_size=step, output_interval=step, stop_time=stop, **kw
+    )
+
+
+def _column(ref, name: str, size: int) -> np.ndarray:
+    """fmpy's result for a port: the array variable (FMI 3) or its scalars `y[1]` .. (FMI 2)."""
+    if name in ref.dtype.names:
+        return np.asarray(ref[name], float)
+    return np.stack([ref[f"{name}[{i}]"] for i in range(1, size + 1)], axis=1)
+
+
+class Collect:
+    """An observer keeping every output of every unit at every instant, as the units gave it
+    (typed: no CSV in between)."""
+
+    def __init__(self, signals):
+        self.signals, self.rows, self.times = signals, [], []
+
+    def start(self, execution):
+        pass
+
+    def observe(self, t_ns, execution):
+        self.times.append(t_ns)
+        self.rows.append({s: execution.value(*s.split(".")) for s in self.signals})
+
+    def finish(self, execution, error):
+        pass
+
+
+def collect(system: SystemStructure, stop_ns: int, signals: list[str]) -> Collect:
+    obs = Collect(signals)
+    Execution(system, 0, stop_ns, [obs]).run()
+    return obs
+
+
+@pytest.mark.parametrize("version", BOTH)
+@pytest.mark.parametrize("model", ["dahlquist", "bouncing", "statespace"])
+def test_stateful_fmus_equal_fmpy_at_every_output_time(tmp_path, model, version):
+    """Outputs that depend on no input are valid at t + h after doStep(t, h): no step shift
+    (the old default `feedthrough: true` recorded a Dahlquist FMU one step early)."""
+    spec = MODELS[model]
+    path = build(model, version)
+    units = f"  m: {{kind: fmu, path: {path}}}\n"
+    rec = run_scenario(tmp_path, units, spec.stop, spec.step)
+    ref = reference(path, spec.stop, spec.step)
+    assert np.array_equal(rec.time, ref["time"])  # exact: n h is exact for binary fractions
+    for name in FmuUnit("m", path).describe().outputs:
+        got = rec.signals[f"m.{name.name}"]
+        want = _column(ref, name.name, name.size).reshape(got.shape)
+        assert np.any(want != want[0]), "the reference must move"
+        assert np.array_equal(got, want), name.name
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_start_values_of_states_and_parameters_are_applied(tmp_path, version):
+    """A bouncing ball's h and v (initial="exact" states) and e (tunable parameter)."""
+    path = build("bouncing", version)
+    units = f"  ball:\n    kind: fmu\n    path: {path}\n    parameters: {{h: 2.0, v: 1.0, e: 0.5}}\n"
+    rec = run_scenario(tmp_path, units, 3.0, 1 / 64)
+    ref = reference(path, 3.0, 1 / 64, start_values={"h": 2.0, "v": 1.0, "e": 0.5})
+    assert rec.signals["ball.h"][0, 0] == 2.0
+    assert np.array_equal(rec.signals["ball.h"][:, 0], ref["h"])
+    assert np.array_equal(rec.signals["ball.bounces"][:, 0], ref["bounces"])
+    assert ref["bounces"][-1] > 0
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_values_the_standard_does_not_let_be_set_are_refused_before_running(tmp_path, version):
+    path = build("bouncing", version)
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(
+        f"time: {{stop: 1}}\nunits:\n  ball:\n    kind: fmu\n    path: {path}\n"
+        "    parameters: {der_v: 1.0, v_min: 0.2, time: 1.0, bounces: 1.5, hh: 1}\n"
+    )
+    with pytest.raises(ScenarioError) as err:
+        plan_scenario(scenario, [path.parent])
+    found = {p.path.rsplit(".", 1)[1]: p.message for p in err.value.problems}
+    assert "initial='calculated'" in found["der_v"]
+    assert "variability='constant'" in found["v_min"]
+    assert "independent variable" in found["time"]
+    assert "expected integers (int32)" in found["bounces"]
+    assert "unknown parameter 'hh'" in found["hh"]
+    with pytest.raises(Exception, match="cannot be set: causality='local' with initial='calculated'"):
+        FmuUnit("ball", path, start_values={"der_v": 1.0})
+
+
+def _typed_values(version: int) -> dict[str, object]:
+    spec = MODELS["feedthrough"]
+    out: dict[str, object] = {}
+    for v in spec.variables:
+        if version in v.fmi and v.causality == "input" and v.type != "Enumeration":
+            par = next(p for p in spec.variables if p.name == v.name.replace("_in", "_par"))
+            out[v.name] = par.start if v.type != "Boolean" else False
+    return out
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_every_variable_type_keeps_its_exact_value(version):
+    """in + par for every numeric type (Int64 2**53 + 1 and UInt64 near 2**64 stay exact),
+    xor for Boolean, Enumeration passed through, String/Binary parameters set (their length)."""
+    path = build("feedthrough", version)
+    inputs = _typed_values(version)
+    starts = {"str_par": "hello, world", "enum_in": 3}
+    if version == 3:
+        starts["bin_par"] = b"\x00\x01\x02\x03\x04"
+    unit = FmuUnit("ft", path, start_values={**inputs, **starts})
+    desc = unit.describe()
+    system = SystemStructure()
+    system.add(unit, 125_000_000)
+    outs = [f"ft.{p.name}" for p in desc.outputs]
+    got = collect(system, 1_000_000_000, outs).rows[-1]
+    fmpy_starts = {k: v.hex() if isinstance(v, bytes) else v for k, v in starts.items()}
+    ref = reference(path, 1.0, 0.125, start_values={**inputs, **fmpy_starts})[-1]
+    for name in outs:
+        port = name.split(".")[1]
+        assert got[name].dtype == np.dtype(desc.output(port).dtype), port
+        assert got[name][0] == ref[port], port
+        assert type(got[name][0].item()) is type(np.asarray(ref[port]).item()), port
+    assert got["ft.str_len"][0] == 12 and got["ft.i32_out"][0] == -200000
+    if version == 3:
+        assert got["ft.i64_out"][0] == 2 * (2**53 + 1)
+        assert got["ft.u64_out"][0] == (2 * 18446744073709551557) % 2**64
+        assert got["ft.bin_len"][0] == 5 and got["ft.i8_out"][0] == -14
+    assert got["ft.bool_out"][0] is np.True_ and got["ft.enum_out"][0] == 3
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_output_timing_per_port_from_model_structure(version):
+    """integrator: x (dependencies="") is valid at t + h, du (depends on u) at t; a ramp u(t)
+    from a built-in signal: du(t) = gain u(t) at the same instant, x equals fmpy's."""
+    from cosim.units.signals import Sinusoid
+
+    path = build("integrator", version)
+    unit = FmuUnit("int", path)
+    desc = unit.describe()
+    assert desc.feedthrough and desc.state_outputs == ("x",)
+    system = SystemStructure()
+    src = Sinusoid("u", 1, "")
+    system.add(src, 125_000_000, parameters={"amplitude": np.array([1.0]),
+                                             "omega": np.array([2.0])})  # fmt: skip
+    system.add(unit, 125_000_000)
+    from cosim.system import Connection
+
+    system.connections.append(Connection("u", "y", "int", "u"))
+    obs = collect(system, 1_000_000_000, ["u.y", "int.x", "int.du"])
+    u = np.array([r["u.y"][0] for r in obs.rows])
+    assert np.array_equal([r["int.du"][0] for r in obs.rows], 2.5 * u)  # gain from resources
+    t = np.array(obs.times) / 1e9
+    signal = np.array(list(zip(t, u)), dtype=[("time", float), ("u", float)])
+    ref = reference(path, 1.0, 0.125, input=signal)
+    assert np.array_equal([r["int.x"][0] for r in obs.rows], ref["x"])
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_fmu_log_messages_reach_the_run_log_with_category_and_status(version, caplog):
+    path = build("bouncing", version)
+    unit = FmuUnit("ball", path, logging_on=True)
+    system = SystemStructure()
+    system.add(unit, 15_625_000)
+    with caplog.at_level(logging.INFO, logger="cosim.fmu"):
+        collect(system, 1_000_000_000, ["ball.h"])
+    lines = [r.getMessage() for r in caplog.records if r.name == "cosim.fmu.ball"]
+    assert lines and lines[0].startswith("[logEvents] OK: bounce 1 at t = 0.45")
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_an_fmu_missing_its_resources_fails_at_setup_with_its_message(version, tmp_path):
+    path = build("integrator", version)
+    bare = tmp_path / path.name
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(bare, "w") as zout:
+        for info in zin.infolist():
+            if not info.filename.startswith("resources/"):
+                zout.writestr(info, zin.read(info))
+    unit = FmuUnit("int", bare)
+    with pytest.raises(FmiCallError, match=r"Instantiate.*cannot read the gain from .*resources/gain.txt"):
+        unit.setup({}, 0)
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_two_instances_of_one_fmu_file_do_not_interfere(version):
+    path = build("dahlquist", version)
+    system = SystemStructure()
+    system.add(FmuUnit("a", path), 125_000_000, parameters={"k": np.array([1.0])})
+    system.add(FmuUnit("b", path), 125_000_000, parameters={"k": np.array([2.0])})
+    obs = collect(system, 2_000_000_000, ["a.x", "b.x"])
+    for name, k in (("a", 1.0), ("b", 2.0)):
+        ref = reference(path, 2.0, 0.125, start_values={"k": k})
+        assert np.array_equal([r[f"{name}.x"][0] for r in obs.rows], ref["x"])
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_state_save_restore_serialize_and_reset_of_a_third_party_fmu(version):
+    unit = FmuUnit("ball", build("bouncing", version))
+    h = 15_625_000
+
+    def run(k0: int, n: int) -> list[float]:
+        out = []
+        for k in range(k0, k0 + n):
+            unit.do_step(k * h, h)
+            out.append(float(unit.get_outputs()["h"][0]))
+        return out
+
+    try:
+        unit.setup({}, 0)
+        unit.start()
+        run(0, 30)
+        saved = unit.save_state()
+        blob = unit.serialize_state(saved)
+        first = run(30, 70)
+        unit.restore_state(saved)
+        assert run(30, 70) == first
+        unit.restore_state(unit.deserialize_state(blob))
+        assert run(30, 70) == first
+        unit.reset()
+        assert run(0, 100)[30:] == first
+    finally:
+        unit.end()
+
+
+def test_clocked_fmus_are_refused_saying_what_is_unsupported():
+    with pytest.raises(FmuFileError) as err:
+        FmuUnit("c", build("clocked", 3))
+    message = str(err.value)
+    assert "clock 'tick' (input, intervalVariability=constant" in message
+    assert "clocked co-simulation (event mode) is not supported" in message
