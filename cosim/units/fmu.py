@@ -36,7 +36,7 @@ import numpy as np
 
 from cosim.errors import PortError
 from cosim.time import to_s
-from cosim.unit import Port, Unit, UnitDescription
+from cosim.unit import StopRequested, Unit, UnitDescription
 from cosim.units import fmu_archive
 from cosim.units.fmi_calls import (
     Fmi2Api,
@@ -132,6 +132,8 @@ class FmuUnit(Unit):
         self._states: list[FmuState] = []
         self._dirty = False
         self._started = False
+        self._stop_at: int | None = None  # the FMU asked to end the run at this time (ns)
+        self._stop_reason = ""
         self._setup_args: tuple[dict[str, np.ndarray], float] = ({}, 0.0)
 
     def describe(self) -> UnitDescription:
@@ -216,6 +218,7 @@ class FmuUnit(Unit):
         api.enter_initialization(start_s)
         self._refresh_inputs()
         self._started = False
+        self._stop_at = None
 
     def _refresh_inputs(self) -> None:
         self._inputs.get(self._fmi)
@@ -239,19 +242,29 @@ class FmuUnit(Unit):
         self._started = True
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
+        if self._stop_at is not None:  # asked to end when its last step completed: end here
+            raise StopRequested(self._stop_reason, at_ns=t_ns)
         if self._dirty:
             self._flush()
         result = self._fmi.do_step(t_ns / 1e9, dt_ns / 1e9)
         if result is not None:
-            raise self._stop_request(result)
+            self._request_stop(result, t_ns, dt_ns)
 
-    def _stop_request(self, result: StepResult) -> Exception:
-        at = round(result.last_time * 1e9)
-        return FmiCallError(
-            f"{self._fmi.prefix}DoStep", 2, [f"the FMU requested to terminate at {result.last_time:g} s"]
-        ) if at < 0 else FmiCallError(
-            f"{self._fmi.prefix}DoStep", 2, [f"the FMU requested to terminate at {result.last_time:g} s"]
+    def _request_stop(self, result: StepResult, t_ns: int, dt_ns: int) -> None:
+        """The FMU asks to end the simulation (FMI 2.0 4.2.3 fmi2Terminated, FMI 3.0 4.2.4
+        terminateSimulation). It is not stepped again. A step that completed ends the run at
+        its end, the next instant (where the FMU's outputs are valid, the time fmpy's and
+        the reference results end on); one that stopped short ends it now, at last_time."""
+        at = min(max(round(result.last_time * 1e9), t_ns), t_ns + dt_ns)
+        messages = "; ".join(self._fmi.log)
+        self._stop_reason = (
+            f"FMU {self.path.name} requested to terminate at {result.last_time:g} s"
+            + (f" ({messages})" if messages else "")
         )
+        self._fmi.log.clear()
+        if at < t_ns + dt_ns:
+            raise StopRequested(self._stop_reason, at_ns=at)
+        self._stop_at = at
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         if self._dirty:
