@@ -268,3 +268,37 @@ def test_clocked_fmus_are_refused_saying_what_is_unsupported():
     message = str(err.value)
     assert "clock 'tick' (input, intervalVariability=constant" in message
     assert "clocked co-simulation (event mode) is not supported" in message
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_an_fmu_that_asks_to_stop_ends_the_run_terminated_where_fmpy_ends(tmp_path, version):
+    """stair asks to terminate at 9 s (fmi2Discard + fmi2Terminated / terminateSimulation):
+    the run ends `terminated` (not failed) naming the unit, its last row at 9 s, every row
+    equal to fmpy's; the stair is not stepped again."""
+    import json
+
+    path = build("stair", version)
+    units = f"  stair: {{kind: fmu, path: {path}, options: {{logging_on: true}}}}\n"
+    rec = run_scenario(tmp_path, units, 10.0, 0.2)
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert manifest["status"] == "terminated"
+    by = manifest["terminated_by"]
+    assert by["unit"] == "stair" and "requested to terminate at 9 s" in by["reason"]
+    assert "t_end reached" in by["reason"]  # the FMU's own log line (logging_on)
+    ref = reference(path, 10.0, 0.2)
+    assert ref["time"][-1] == 9.0 and rec.time[-1] == 9.0
+    np.testing.assert_allclose(rec.time, ref["time"], rtol=0, atol=1e-12)
+    assert np.array_equal(rec.signals["stair.counter"][:, 0], ref["counter"])
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_a_real_fmu_error_stays_a_failure(tmp_path, version):
+    """Stepping from a time that is not the FMU's own is an error, not a stop request."""
+    unit = FmuUnit("stair", build("stair", version))
+    try:
+        unit.setup({}, 0)
+        unit.start()
+        with pytest.raises(FmiCallError, match="communication point 1 is not the FMU's time 0"):
+            unit.do_step(1_000_000_000, 200_000_000)
+    finally:
+        unit.end()

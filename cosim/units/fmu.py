@@ -308,6 +308,7 @@ class FmuUnit(Unit):
         self._require_state()
         self._fmi.set_state(state.pointer)
         self._refresh_inputs()
+        self._stop_at = None
 
     def serialize_state(self, state: FmuState) -> bytes:
         self._require_state()
