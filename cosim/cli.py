@@ -225,7 +225,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _describe_arguments(d: argparse.ArgumentParser) -> None:
-    d.add_argument("name", help="unit kind or controller name (see cosim list)")
+    d.add_argument("name", help="unit kind, controller name (see cosim list) or an .fmu file")
     d.add_argument(
         "--option",
         action="append",
@@ -238,7 +238,14 @@ def _describe_arguments(d: argparse.ArgumentParser) -> None:
 def _describe(args: argparse.Namespace) -> int:
     import yaml
 
-    from cosim.describe import describe_name, format_description
+    from cosim.describe import describe_fmu, describe_name, format_description
+
+    if args.name.endswith(".fmu"):
+        path = Path(args.name)
+        if not path.is_file():
+            raise UsageError(f"describe: FMU file not found: {args.name}")
+        print(describe_fmu(path))
+        return EXIT_OK
 
     options = {}
     for item in args.option:
@@ -302,13 +309,13 @@ VERBS: list[Verb] = [
     Verb("list", "list controllers and unit kinds", _no_arguments, _list),
     Verb(
         "describe",
-        "ports and parameters of a unit kind or a controller",
+        "ports and parameters of a unit kind, a controller or an FMU file",
         _describe_arguments,
         _describe,
         "Show the inputs, outputs and parameters (sizes, units, defaults) of a unit "
         "kind or a registry controller, as a scenario names them.",
         "examples:\n  cosim describe serial_robot\n  cosim describe smc\n"
-        "  cosim describe sinusoid --option size=6",
+        "  cosim describe sinusoid --option size=6\n  cosim describe path/to/model.fmu",
     ),
 ]
 

@@ -1,5 +1,7 @@
 """`cosim describe NAME`: the options, ports and parameters of a unit kind or a controller, as a
 user writing a scenario needs them (names, sizes, units, defaults, what they mean).
+`cosim describe path/to/model.fmu` shows an FMU's ports with their FMI types, units, start
+values, causality and output timing, what may be set and the rule for what may not.
 
 A kind's options are printed from the same schema that checks `units.<name>.options`
 (cosim.kind, cosim.scenario.options), so what describe shows is what validate accepts.
@@ -49,7 +51,57 @@ def describe_name(
             raise ScenarioError(problems)
         return f"unit kind {name}: {kind.summary}", unit.describe(), option_rows(kind.options)
     known = ", ".join(registry.names() + list(KINDS))
-    raise UsageError(f"nothing named {name!r}; controllers and unit kinds: {known}")
+    raise UsageError(f"nothing named {name!r}; controllers, unit kinds or an .fmu file: {known}")
+
+
+def describe_fmu(path: Path) -> str:
+    """The text `cosim describe model.fmu` prints (FmuFileError for an unusable file)."""
+    from cosim.units.fmu import FmuUnit
+
+    unit = FmuUnit(path.stem, path)
+    desc, md = unit.describe(), unit.md
+    by_name = {v.name: v for v in md.modelVariables}
+    cs = md.coSimulation
+    out = [
+        f"FMU {path.name}: {md.description or md.modelName} (FMI {md.fmiVersion} co-simulation, "
+        f"model {md.modelName})",
+        f"scenario: kind: fmu, path: {path.name}  (feedthrough: true/false overrides the timing)",
+        f"capabilities: state get/set {'yes' if unit.supports_state else 'no'}, serialize "
+        f"{'yes' if unit.supports_serialize else 'no'}, variable step "
+        f"{'yes' if cs.canHandleVariableCommunicationStepSize else 'no'}",
+    ]
+    for label, ports in (("inputs", desc.inputs), ("outputs", desc.outputs)):
+        out.append(f"{label}:" if ports else f"{label}: none")
+        for p in ports:
+            timing = ""
+            if label == "outputs":
+                timing = "at t + dt (depends on no input)" if desc.is_state_output(p.name) else (
+                    "at t (depends on inputs)"
+                )  # fmt: skip
+            out.append(_fmu_row(p, _variable(by_name, p.name), timing))
+    out.append("parameters and start values (units.<name>.parameters):" if desc.parameters
+               else "parameters and start values: none")  # fmt: skip
+    out += [_fmu_row(p, _variable(by_name, p.name), "") for p in desc.parameters]
+    if desc.unsettable:
+        out.append("not settable:")
+        out += [f"  {name:14s} {rule}" for name, rule in desc.unsettable.items() if name != "time"]
+    return "\n".join(out)
+
+
+def _variable(by_name: dict[str, Any], port: str) -> Any:
+    return by_name.get(port) or by_name.get(f"{port}[1]") or by_name.get(f"{port}[1,1]")
+
+
+def _fmu_row(p: Port, v: Any, timing: str) -> str:
+    shape = f"{p.name}[{p.size}]" if p.size > 1 else p.name
+    initial = v.initial if v.initial and v.causality != "input" else ""
+    rule = f"{v.causality}, {v.variability}" + (f", initial {initial}" if initial else "")
+    start = ""
+    if p.start:
+        values = [str(x) for x in p.start]
+        start = "start " + (values[0] if len(set(values)) == 1 else "[" + ", ".join(values) + "]")
+    tail = "  ".join(x for x in (timing, start) if x)
+    return f"  {shape:14s} {p.dtype:8s} {p.unit or '-':6s} {rule:36s} {tail}".rstrip()
 
 
 def _rows(ports: tuple[Port, ...], with_default: bool) -> list[str]:

@@ -302,3 +302,27 @@ def test_a_real_fmu_error_stays_a_failure(tmp_path, version):
             unit.do_step(1_000_000_000, 200_000_000)
     finally:
         unit.end()
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_cosim_describe_shows_an_fmus_ports_types_timing_and_rules(version, capsys):
+    from cosim.cli import main
+
+    assert main(["describe", str(build("integrator", version))]) == 0
+    text = capsys.readouterr().out
+    sections: dict[str, dict[str, str]] = {}
+    for line in text.splitlines():
+        if not line.startswith("  "):
+            rows = sections.setdefault(line.split(":")[0].split()[0], {})
+        else:
+            rows[line.split()[0]] = line
+    assert "input, continuous" in sections["inputs"]["u"]
+    x = sections["outputs"]["x"]
+    assert "at t + dt (depends on no input)" in x and "start 0.0" in x
+    assert "at t (depends on inputs)" in sections["outputs"]["du"]
+    assert "initial exact" in sections["parameters"]["x"]  # a state's start value
+    assert "initial='calculated'" in sections["not"]["gain"]
+    assert main(["describe", str(build("feedthrough", version))]) == 0
+    text = capsys.readouterr().out
+    assert "i32_par        int32" in text and "str_par        str" in text
+    assert main(["describe", "missing.fmu"]) == 2

@@ -186,6 +186,11 @@ def add_events(system: SystemStructure, s: Scenario, problems: Problems) -> None
         if cfg.when is None and cfg.at is None:
             problems.add(where, "an event needs `when:` (a condition) or `at:` (a time)")
             continue
+        words = [k for k, v in cfg.constants.items() if v and isinstance(v[0], bool | str)]
+        for k in words:
+            problems.add(f"{where}.constants.{k}", "expected a number or a list of numbers")
+        if words:
+            continue
         consts = {k: np.asarray(v, float) for k, v in cfg.constants.items() if v is not None}
         cond = None
         if cfg.when is not None:

@@ -264,7 +264,7 @@ def _value(data: Any, path: str, problems: Problems) -> tuple[Any, ...] | None:
         return None
     out: list[Any] = []
     for i, v in enumerate(items):
-        if isinstance(v, int):
+        if isinstance(v, int) and -(2**63) <= v < 2**64:  # int64 and uint64 stay exact
             out.append(v)
             continue
         try:

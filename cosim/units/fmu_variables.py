@@ -137,8 +137,8 @@ def set_rule(v: Any, md: Any) -> str | None:
     initial = _initial(v)
     if initial == "calculated":
         return (
-            f"causality={v.causality!r} with initial='calculated': the FMU computes it "
-            "(only variables with initial 'exact' or 'approx' can be set before initialisation)"
+            f"causality={v.causality!r} with initial='calculated': the FMU computes it; only "
+            "initial 'exact' or 'approx' can be set (FMI 2.0 2.2.7, FMI 3.0 2.4.7.5)"
         )
     if v.causality == "structuralParameter" and any(
         d.valueReference == v.valueReference
