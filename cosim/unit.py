@@ -90,7 +90,9 @@ class Port:
         """`value` (one element or `size`) as a vector in this port's dtype; ValueError when it
         does not fit exactly (1.5 for an integer, 300 for a uint8, 0.5 for a bool)."""
         if self.dtype in ("str", "bytes"):
-            items = list(np.ravel(value)) if isinstance(value, list | tuple | np.ndarray) else [value]
+            items = (
+                list(np.ravel(value)) if isinstance(value, list | tuple | np.ndarray) else [value]
+            )
             kind = str if self.dtype == "str" else bytes
             if not all(isinstance(x, kind) for x in items):
                 raise ValueError(f"expected {'text' if kind is str else 'bytes'}, got {value!r}")

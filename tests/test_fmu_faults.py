@@ -155,8 +155,10 @@ def test_a_binary_that_cannot_be_loaded_is_refused_at_setup(good, tmp_path):
     """A real ELF shared library with an unresolved symbol passes the archive checks but
     fails in the loader: the loader's reason, the file's name, the folder removed."""
     src = tmp_path / "lib.c"
-    src.write_text("extern double afp_missing_symbol(double);\n"
-                   "double fmi2GetVersion(double x) { return afp_missing_symbol(x); }\n")  # fmt: skip
+    src.write_text(
+        "extern double afp_missing_symbol(double);\n"
+        "double fmi2GetVersion(double x) { return afp_missing_symbol(x); }\n"
+    )
     lib = tmp_path / "lib.so"
     subprocess.run(["gcc", "-shared", "-fPIC", str(src), "-o", str(lib)], check=True)
     bad = rezip(good, tmp_path / "unloadable.fmu", change={so_name(good): lib.read_bytes()})

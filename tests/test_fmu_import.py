@@ -42,9 +42,7 @@ def run_scenario(tmp_path, units: str, stop: float, step: float, extra: str = ""
 
 
 def reference(path, stop: float, step: float, **kw):
-    return fmpy.simulate_fmu(
-        str(path), step_size=step, output_interval=step, stop_time=stop, **kw
-    )
+    return fmpy.simulate_fmu(str(path), step_size=step, output_interval=step, stop_time=stop, **kw)
 
 
 def _column(ref, name: str, size: int) -> np.ndarray:
@@ -100,7 +98,9 @@ def test_stateful_fmus_equal_fmpy_at_every_output_time(tmp_path, model, version)
 def test_start_values_of_states_and_parameters_are_applied(tmp_path, version):
     """A bouncing ball's h and v (initial="exact" states) and e (tunable parameter)."""
     path = build("bouncing", version)
-    units = f"  ball:\n    kind: fmu\n    path: {path}\n    parameters: {{h: 2.0, v: 1.0, e: 0.5}}\n"
+    units = (
+        f"  ball:\n    kind: fmu\n    path: {path}\n    parameters: {{h: 2.0, v: 1.0, e: 0.5}}\n"
+    )
     rec = run_scenario(tmp_path, units, 3.0, 1 / 64)
     ref = reference(path, 3.0, 1 / 64, start_values={"h": 2.0, "v": 1.0, "e": 0.5})
     assert rec.signals["ball.h"][0, 0] == 2.0
@@ -125,7 +125,9 @@ def test_values_the_standard_does_not_let_be_set_are_refused_before_running(tmp_
     assert "independent variable" in found["time"]
     assert "expected integers (int32)" in found["bounces"]
     assert "unknown parameter 'hh'" in found["hh"]
-    with pytest.raises(Exception, match="cannot be set: causality='local' with initial='calculated'"):
+    with pytest.raises(
+        Exception, match="cannot be set: causality='local' with initial='calculated'"
+    ):
         FmuUnit("ball", path, start_values={"der_v": 1.0})
 
 
@@ -191,7 +193,7 @@ def test_output_timing_per_port_from_model_structure(version):
     u = np.array([r["u.y"][0] for r in obs.rows])
     assert np.array_equal([r["int.du"][0] for r in obs.rows], 2.5 * u)  # gain from resources
     t = np.array(obs.times) / 1e9
-    signal = np.array(list(zip(t, u)), dtype=[("time", float), ("u", float)])
+    signal = np.array(list(zip(t, u, strict=True)), dtype=[("time", float), ("u", float)])
     ref = reference(path, 1.0, 0.125, input=signal)
     assert np.array_equal([r["int.x"][0] for r in obs.rows], ref["x"])
 
@@ -217,7 +219,9 @@ def test_an_fmu_missing_its_resources_fails_at_setup_with_its_message(version, t
             if not info.filename.startswith("resources/"):
                 zout.writestr(info, zin.read(info))
     unit = FmuUnit("int", bare)
-    with pytest.raises(FmiCallError, match=r"Instantiate.*cannot read the gain from .*resources/gain.txt"):
+    with pytest.raises(
+        FmiCallError, match=r"Instantiate.*cannot read the gain from .*resources/gain.txt"
+    ):
         unit.setup({}, 0)
 
 

@@ -24,12 +24,22 @@ from fmus import cache
 from fmus.build import CC, FMI_HEADERS, cache_dir
 
 SRC = Path(__file__).resolve().parent / "thirdparty_fmus"
-CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Wno-unused-parameter", "-Werror")
+CFLAGS = (
+    "-O2",
+    "-fPIC",
+    "-shared",
+    "-ffp-contract=off",
+    "-Wall",
+    "-Wextra",
+    "-Wno-unused-parameter",
+    "-Werror",
+)
 _C_TYPE = {
     "Float64": ("T_F64", "double"), "Float32": ("T_F32", "float"), "Int8": ("T_I8", "int8_t"),
     "UInt8": ("T_U8", "uint8_t"), "Int16": ("T_I16", "int16_t"), "UInt16": ("T_U16", "uint16_t"),
     "Int32": ("T_I32", "int32_t"), "UInt32": ("T_U32", "uint32_t"), "Int64": ("T_I64", "int64_t"),
-    "UInt64": ("T_U64", "uint64_t"), "Boolean": ("T_BOOL", "bool"), "Enumeration": ("T_ENUM", "int64_t"),
+    "UInt64": ("T_U64", "uint64_t"), "Boolean": ("T_BOOL", "bool"),
+    "Enumeration": ("T_ENUM", "int64_t"),
     "String": ("T_STR", "Str"), "Binary": ("T_BIN", "Bin"), "Clock": ("T_CLOCK", "bool"),
 }  # fmt: skip
 _FMI2_ELEMENT = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean",
@@ -51,7 +61,15 @@ def build(model: str, fmi: int) -> Path:
     h = hashlib.sha256(str(spec).encode() + CC.encode() + " ".join(CFLAGS).encode())
     for p in sources:
         h.update(p.read_bytes())
-    token = "{" + h.hexdigest()[:8] + "-" + h.hexdigest()[8:12] + "-4000-8000-" + h.hexdigest()[12:24] + "}"
+    token = (
+        "{"
+        + h.hexdigest()[:8]
+        + "-"
+        + h.hexdigest()[8:12]
+        + "-4000-8000-"
+        + h.hexdigest()[12:24]
+        + "}"
+    )
     xml = model_description(spec, fmi, token)
     key = hashlib.sha256(h.digest() + xml.encode()).hexdigest()[:24]
     target = cache_dir() / f"thirdparty-{key}" / file_name(model, fmi)
@@ -67,8 +85,9 @@ def _build_into(spec: Model, fmi: int, xml: str, token: str, target: Path) -> No
         plat = fmpy.platform if fmi == 2 else fmpy.platform_tuple
         lib = work / "fmu" / "binaries" / plat / f"{spec.name}{fmpy.sharedLibraryExtension}"
         lib.parent.mkdir(parents=True)
+        glue = str(SRC / f"fmi{fmi}_glue.c")
         cmd = [CC, *CFLAGS, f"-I{FMI_HEADERS}", f"-I{SRC}", f"-I{work}",
-               f'-DMODEL_SOURCE="{spec.name}.c"', str(SRC / f"fmi{fmi}_glue.c"), "-o", str(lib), "-lm"]  # fmt: skip
+               f'-DMODEL_SOURCE="{spec.name}.c"', glue, "-o", str(lib), "-lm"]  # fmt: skip
         run = subprocess.run(cmd, capture_output=True, text=True)
         if run.returncode:
             raise RuntimeError(f"building {spec.name} (FMI {fmi}) failed:\n{run.stderr}")
@@ -217,7 +236,9 @@ def model_description(spec: Model, fmi: int, token: str) -> str:
     lines = ['<?xml version="1.0" encoding="UTF-8"?>']
     head = dict(fmiVersion=f"{fmi}.0", modelName=spec.name, description=spec.description)
     if fmi == 2:
-        head |= dict(guid=token, generationTool="afp-cosim tests", variableNamingConvention="structured")
+        head |= dict(
+            guid=token, generationTool="afp-cosim tests", variableNamingConvention="structured"
+        )
     else:
         head |= dict(instantiationToken=token, generationTool="afp-cosim tests")
     lines.append(f"<fmiModelDescription{_attrs(**head)}>")
@@ -241,7 +262,9 @@ def model_description(spec: Model, fmi: int, token: str) -> str:
                          "</EnumerationType></TypeDefinitions>")  # fmt: skip
     lines.append('  <LogCategories><Category name="logEvents"/><Category name="logStatusError"/>'
                  "</LogCategories>")  # fmt: skip
-    lines.append(f'  <DefaultExperiment startTime="0" stopTime="{spec.stop}" stepSize="{spec.step}"/>')
+    lines.append(
+        f'  <DefaultExperiment startTime="0" stopTime="{spec.stop}" stepSize="{spec.step}"/>'
+    )
     lines.append("  <ModelVariables>")
     if fmi == 2:
         lines.append('    <ScalarVariable name="time" valueReference="0" causality="independent" '
@@ -261,7 +284,9 @@ def model_description(spec: Model, fmi: int, token: str) -> str:
             dep_names = [m for d in v.depends for m in members[d]]
             deps = " ".join(str(index[d] if fmi == 2 else vrs[d]) for d in dep_names)
         if fmi == 2:
-            lines.append(f"    <Outputs><Unknown{_attrs(index=index[name], dependencies=deps)}/></Outputs>")
+            lines.append(
+                f"    <Outputs><Unknown{_attrs(index=index[name], dependencies=deps)}/></Outputs>"
+            )
         else:
             lines.append(f"    <Output{_attrs(valueReference=vrs[name], dependencies=deps)}/>")
     for name in initial:
@@ -307,7 +332,11 @@ def _var3(v: Var, vr: int, vrs: dict[str, int], spec: Model) -> str:
     if v.type in ("String", "Binary") and starts:
         children += "".join(f"<Start value={quoteattr(_xml_value(v.type, s))}/>" for s in starts)
     for d in v.dims:
-        children += f'<Dimension start="{d}"/>' if isinstance(d, int) else f'<Dimension valueReference="{vrs[d]}"/>'
+        children += (
+            f'<Dimension start="{d}"/>'
+            if isinstance(d, int)
+            else f'<Dimension valueReference="{vrs[d]}"/>'
+        )
     if children:
         return f"<{v.type}{_attrs(**attrs)}>{children}</{v.type}>"
     return f"<{v.type}{_attrs(**attrs)}/>"

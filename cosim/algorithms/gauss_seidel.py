@@ -253,7 +253,13 @@ class GaussSeidel(Algorithm):
                 raise UnitError(slot.name, to_s(slot.next_ns), "cannot save its state")
             units[slot.name] = slot.entry.unit.save_state()
         book = {
-            n: (s.next_ns, dict(s.outputs), (s.out_time, s.state_time), dict(s.prev_outputs), s.steps)
+            n: (
+                s.next_ns,
+                dict(s.outputs),
+                (s.out_time, s.state_time),
+                dict(s.prev_outputs),
+                s.steps,
+            )
             for n, s in self._slots.items()
         }
         return units, book

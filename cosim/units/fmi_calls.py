@@ -131,7 +131,8 @@ _VR3 = POINTER(c_uint32)
 _P = c_void_p
 _SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
     "fmi2Instantiate": (
-        c_void_p, [c_char_p, c_int, c_char_p, c_char_p, POINTER(_Fmi2Callbacks), c_int, c_int]
+        c_void_p,
+        [c_char_p, c_int, c_char_p, c_char_p, POINTER(_Fmi2Callbacks), c_int, c_int],
     ),
     "fmi2FreeInstance": (None, [_P]),
     "fmi2SetupExperiment": (c_int, [_P, c_int, c_double, c_double, c_int, c_double]),
@@ -153,8 +154,20 @@ _SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
     # --- FMI 3 ---
     "fmi3InstantiateCoSimulation": (
         c_void_p,
-        [c_char_p, c_char_p, c_char_p, c_bool, c_bool, c_bool, c_bool, _VR3, c_size_t, c_void_p,
-         c_void_p, c_void_p],
+        [
+            c_char_p,
+            c_char_p,
+            c_char_p,
+            c_bool,
+            c_bool,
+            c_bool,
+            c_bool,
+            _VR3,
+            c_size_t,
+            c_void_p,
+            c_void_p,
+            c_void_p,
+        ],
     ),  # fmt: skip
     "fmi3FreeInstance": (None, [_P]),
     "fmi3EnterInitializationMode": (c_int, [_P, c_bool, c_double, c_double, c_bool, c_double]),
@@ -163,14 +176,20 @@ _SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
     "fmi3Reset": (c_int, [_P]),
     "fmi3DoStep": (
         c_int,
-        [_P, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
-         POINTER(c_double)],
+        [
+            _P,
+            c_double,
+            c_double,
+            c_bool,
+            POINTER(c_bool),
+            POINTER(c_bool),
+            POINTER(c_bool),
+            POINTER(c_double),
+        ],
     ),  # fmt: skip
     "fmi3SetString": (c_int, [_P, _VR3, c_size_t, POINTER(c_char_p), c_size_t]),
     "fmi3GetString": (c_int, [_P, _VR3, c_size_t, POINTER(c_char_p), c_size_t]),
-    "fmi3SetBinary": (
-        c_int, [_P, _VR3, c_size_t, POINTER(c_size_t), POINTER(c_void_p), c_size_t]
-    ),
+    "fmi3SetBinary": (c_int, [_P, _VR3, c_size_t, POINTER(c_size_t), POINTER(c_void_p), c_size_t]),
     "fmi3GetFMUState": (c_int, [_P, POINTER(c_void_p)]),
     "fmi3SetFMUState": (c_int, [_P, c_void_p]),
     "fmi3FreeFMUState": (c_int, [_P, POINTER(c_void_p)]),
@@ -328,7 +347,9 @@ class Fmi2Api(FmiApi):
 
     def __init__(self, library: Path, instance_name: str) -> None:
         super().__init__(library, instance_name)
-        self._logger = _F2_LOGGER(lambda env, inst, status, cat, msg: self._on_log(status, cat, msg))
+        self._logger = _F2_LOGGER(
+            lambda env, inst, status, cat, msg: self._on_log(status, cat, msg)
+        )
         self._callbacks = _Fmi2Callbacks()
         self._callbacks.logger = self._logger
         self._callbacks.allocateMemory = _F2_ALLOC(_LIBC.calloc)
@@ -359,7 +380,9 @@ class Fmi2Api(FmiApi):
 
     def set_strings(self, vrs: list[int], values: list[str]) -> None:
         n = len(vrs)
-        self.call("fmi2SetString", (c_uint * n)(*vrs), n, (c_char_p * n)(*(s.encode() for s in values)))
+        self.call(
+            "fmi2SetString", (c_uint * n)(*vrs), n, (c_char_p * n)(*(s.encode() for s in values))
+        )
 
     def do_step(self, t: float, h: float) -> StepResult | None:
         """None when the step completed; a StepResult when the FMU asks to end (fmi2Discard

@@ -124,7 +124,10 @@ class FmuUnit(Unit):
         self._par, self._unsettable = settable(md, v)
         api_cls = Fmi2Api if v == 2 else Fmi3Api
         self._api_cls: type[FmiApi] = api_cls
-        self._inputs, self._outputs = _Block(self._in, api_cls.types), _Block(self._out, api_cls.types)
+        self._inputs, self._outputs = (
+            _Block(self._in, api_cls.types),
+            _Block(self._out, api_cls.types),
+        )
         self._maps = {m.port.name: m for m in (*self._in, *self._par)}
         self.start_values = self._checked(dict(start_values or {}))
         self._api: FmiApi | None = None
@@ -166,9 +169,13 @@ class FmuUnit(Unit):
             m = self._maps.get(name)
             if m is None:
                 if name in self._unsettable:
-                    raise PortError(f"{self.name}: {name!r} cannot be set: {self._unsettable[name]}")
+                    raise PortError(
+                        f"{self.name}: {name!r} cannot be set: {self._unsettable[name]}"
+                    )
                 known = ", ".join(sorted(self._maps)) or "none"
-                raise PortError(f"{self.name}: no input or settable variable {name!r} (known: {known})")
+                raise PortError(
+                    f"{self.name}: no input or settable variable {name!r} (known: {known})"
+                )
             try:
                 out[name] = m.port.coerce(value)
             except ValueError as e:

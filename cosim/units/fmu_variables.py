@@ -58,7 +58,9 @@ def shape_of(v: Any, md: Any) -> tuple[int, ...]:
         if d.start is not None:
             shape.append(int(d.start))
         else:
-            ref = d.variable or next(x for x in md.modelVariables if x.valueReference == d.valueReference)
+            ref = d.variable or next(
+                x for x in md.modelVariables if x.valueReference == d.valueReference
+            )
             shape.append(int(str(ref.start).split()[0]))
     return tuple(shape)
 
@@ -152,7 +154,8 @@ def set_rule(v: Any, md: Any) -> str | None:
 def settable(md: Any, fmi_version: int) -> tuple[list[PortMap], dict[str, str]]:
     """The non-input variables a scenario may set (typed ports, by name) and, for every other
     variable that is not an input, the rule that forbids setting it."""
-    allowed, forbidden = [], {}
+    allowed: list[Any] = []
+    forbidden: dict[str, str] = {}
     for v in md.modelVariables:
         if v.causality == "input":
             continue
@@ -175,4 +178,6 @@ def _group(md: Any, fmi_version: int, variables: list[Any]) -> list[PortMap]:
         outputs: list[Any] = []
 
     keep = {v.causality for v in variables}
-    return [m for c in sorted(keep) for m in map_ports(_View, fmi_version, (c,))] if variables else []
+    return (
+        [m for c in sorted(keep) for m in map_ports(_View, fmi_version, (c,))] if variables else []
+    )

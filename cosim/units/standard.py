@@ -27,7 +27,9 @@ def _read_path(req: UnitRequest, given: str | Path) -> Path:
 
 @dataclass(frozen=True)
 class FmuOptions:
-    logging_on: bool = option(False, "the FMU's debug log messages to the run log (warnings always)")
+    logging_on: bool = option(
+        False, "the FMU's debug log messages to the run log (warnings always)"
+    )
 
 
 def _fmu(req: UnitRequest) -> Unit:
