@@ -42,7 +42,7 @@ units:
 record:
   signals: [reference.y, reference.y_dot, robot.pose, robot.pose_dot, akf.pose, akf.rate,
             camera.platform_rel, ctrl.force, ctrl.tau, transformer.tau, ctrl.s, robot.theta,
-            ctrl.dU_hat, robot.dU_true]
+            ctrl.dU_hat, robot.dU_true, akf.q_diag]
 
 metrics:
   control_effort:            # Fig. 6.9: RMS of the control signals (crank torques)
@@ -74,7 +74,7 @@ compare:
       units: {ctrl: {controller: task_smc}}
       record: {signals: [reference.y, reference.y_dot, robot.pose, robot.pose_dot, akf.pose,
                          akf.rate, camera.platform_rel, ctrl.force, ctrl.tau, transformer.tau,
-                         ctrl.s, robot.theta, robot.dU_true]}
+                         ctrl.s, robot.theta, robot.dU_true, akf.q_diag]}
       metrics: {estimate_error: {minus: null}}
       plots: {estimate: null}
   tables: [pose_tracking, control_effort, estimate_error]
