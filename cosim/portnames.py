@@ -3,6 +3,8 @@
 The FMI structured naming convention maps a vector port to scalar variables; the CSV header
 uses the same names prefixed by the unit (`robot.q[3]`). A size-1 port keeps its bare name.
 Indices are 1-based; several indices (`a[1,2]`, matrices) are accepted when parsing.
+A connection may select elements of a port: `y[2]` (one) or `y[1:3]` (elements 1 to 3,
+inclusive, as the FMI structured names and Modelica count them): `selection`.
 """
 
 from __future__ import annotations
@@ -52,3 +54,30 @@ def group_names(names: list[str]) -> list[tuple[str, int]]:
         groups.append((base, size))
         i += size
     return groups
+
+
+_SELECTION = re.compile(r"^(?P<base>[^\[\]]+)\[\s*(?P<a>\d+)\s*(?::\s*(?P<b>\d+)\s*)?\]$")
+
+
+def selection(text: str) -> tuple[str, tuple[int, ...] | None]:
+    """'y' -> ('y', None); 'y[2]' -> ('y', (1,)); 'y[1:3]' -> ('y', (0, 1, 2)): 0-based
+    element indices of the 1-based, inclusive selection. ValueError for `y[0]`, `y[3:1]`."""
+    if "[" not in text:
+        return text, None
+    m = _SELECTION.match(text)
+    if m is None:
+        raise ValueError(f"{text!r}: an element selection is port[i] or port[i:j] (1-based)")
+    a = int(m["a"])
+    b = int(m["b"]) if m["b"] is not None else a
+    if a < 1 or b < a:
+        raise ValueError(f"{text!r}: elements count from 1 and i:j needs i <= j")
+    return m["base"], tuple(range(a - 1, b))
+
+
+def selection_text(port: str, elements: tuple[int, ...] | None) -> str:
+    """The inverse of `selection` (for messages): ('y', (0, 1, 2)) -> 'y[1:3]'."""
+    if elements is None:
+        return port
+    if len(elements) == 1:
+        return f"{port}[{elements[0] + 1}]"
+    return f"{port}[{elements[0] + 1}:{elements[-1] + 1}]"

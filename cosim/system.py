@@ -9,23 +9,30 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from cosim.errors import PortError, WiringError
+from cosim.portnames import selection_text
 from cosim.unit import Unit, UnitDescription
 
 
 @dataclass(frozen=True)
 class Connection:
     """`src.src_port -> dst.dst_port`. `delay` reads the source's value from before the
-    current instant (breaks an algebraic loop between feedthrough units on purpose)."""
+    current instant (breaks an algebraic loop between feedthrough units on purpose).
+    `src_elements` / `dst_elements` select elements of a port (0-based indices; None: the
+    whole port; cosim.portnames.selection parses `y[1:3]`); the sizes must agree, and an input
+    fed element-wise keeps its initial value in the elements nothing feeds."""
 
     src: str
     src_port: str
     dst: str
     dst_port: str
     delay: bool = False
+    src_elements: tuple[int, ...] | None = None
+    dst_elements: tuple[int, ...] | None = None
 
     def __str__(self) -> str:
         arrow = "-(delay)->" if self.delay else "->"
-        return f"{self.src}.{self.src_port} {arrow} {self.dst}.{self.dst_port}"
+        src = selection_text(self.src_port, self.src_elements)
+        return f"{self.src}.{src} {arrow} {self.dst}.{selection_text(self.dst_port, self.dst_elements)}"
 
 
 @dataclass
@@ -84,9 +91,34 @@ def check_connection(system: SystemStructure, conn: Connection) -> list[str]:
         inp = dst.description.input(conn.dst_port)
     except PortError as e:
         problems.append(f"unit {conn.dst!r}: {e.args[0]}")
-    if not problems and out.size != inp.size:
+    if problems:
+        return problems
+    for port, elements, end in (
+        (out, conn.src_elements, conn.src),
+        (inp, conn.dst_elements, conn.dst),
+    ):
+        if elements is not None and elements[-1] >= port.size:
+            problems.append(
+                f"{end}.{selection_text(port.name, elements)}: {port.name} has {port.size} "
+                f"element{'s' if port.size > 1 else ''} (1 .. {port.size})"
+            )
+    if problems:
+        return problems
+    n_out = out.size if conn.src_elements is None else len(conn.src_elements)
+    n_in = inp.size if conn.dst_elements is None else len(conn.dst_elements)
+    if n_out != n_in:
         problems.append(
-            f"size mismatch: {conn.src}.{conn.src_port} has {out.size} values, "
-            f"{conn.dst}.{conn.dst_port} expects {inp.size}"
+            f"size mismatch: {conn.src}.{selection_text(conn.src_port, conn.src_elements)} has "
+            f"{n_out} values, {conn.dst}.{selection_text(conn.dst_port, conn.dst_elements)} "
+            f"expects {n_in}"
         )
     return problems
+
+
+def overlap(a: Connection, b: Connection) -> bool:
+    """True when the two connections feed a common element of one input."""
+    if (a.dst, a.dst_port) != (b.dst, b.dst_port):
+        return False
+    if a.dst_elements is None or b.dst_elements is None:
+        return True
+    return bool(set(a.dst_elements) & set(b.dst_elements))

@@ -330,3 +330,63 @@ def test_cosim_describe_shows_an_fmus_ports_types_timing_and_rules(version, caps
     text = capsys.readouterr().out
     assert "i32_par        int32" in text and "str_par        str" in text
     assert main(["describe", "missing.fmu"]) == 2
+
+
+def test_an_fmi2_fmu_feeds_an_fmi3_fmu_element_wise_at_another_period(tmp_path):
+    """ss (FMI 2, 1/16 s) .y[2] -> int (FMI 3, 1/8 s) .u: int integrates gain * y2 sampled
+    at its own steps; recomputed from fmpy's ss results, bit for bit."""
+    ss, integ = build("statespace", 2), build("integrator", 3)
+    units = (
+        f"  ss: {{kind: fmu, path: {ss}, period: 0.0625}}\n"
+        f"  int: {{kind: fmu, path: {integ}, period: 0.125}}\n"
+    )
+    rec = run_scenario(tmp_path, units, 2.0, 0.0625, "connections:\n  - ss.y[2] -> int.u\n")
+    y2 = reference(ss, 2.0, 0.0625)["y[2]"]
+    assert np.array_equal(rec.signals["ss.y"][:, 1], y2)
+    x, h, want = 0.0, 0.125, []
+    for k in range(len(rec.time)):
+        want.append(x)
+        if k % 2 == 0:  # int steps at k / 8 s, reading y2 there
+            x = x + h * 2.5 * y2[k]
+    x_rec = rec.signals["int.x"][:, 0]
+    assert np.array_equal(x_rec[::2], np.array(want)[::2])  # at int's own instants
+    assert np.array_equal(x_rec[1::2], x_rec[0:-1:2])  # held in between
+
+
+def test_a_builtin_signal_feeds_one_element_of_an_fmu_input(tmp_path):
+    """sig.y -> ss.u[2]; u[1] keeps its initial input 0.5: equal to fmpy given the same u."""
+    ss = build("statespace", 2)
+    units = (
+        f"  ss:\n    kind: fmu\n    path: {ss}\n    inputs: {{u: [0.5, 0.0]}}\n"
+        "  sig: {kind: sinusoid, parameters: {omega: 3.0}}\n"
+    )
+    rec = run_scenario(tmp_path, units, 2.0, 0.0625, "connections:\n  - sig.y -> ss.u[2]\n")
+    u2 = rec.signals["sig.y"][:, 0]
+    names = [("time", float), ("u[1]", float), ("u[2]", float)]
+    signal = np.array([(t, 0.5, v) for t, v in zip(rec.time, u2, strict=True)], dtype=names)
+    ref = reference(ss, 2.0, 0.0625, input=signal)
+    assert np.any(u2 != 0)
+    assert np.array_equal(rec.signals["ss.y"], _column(ref, "y", 2))
+
+
+@pytest.mark.parametrize(
+    ("connections", "message"),
+    [
+        (["ss.y[1:2] -> int.u"], "size mismatch: ss.y[1:2] has 2 values, int.u expects 1"),
+        (["ss.y[3] -> int.u"], "ss.y[3]: y has 2 elements (1 .. 2)"),
+        (["int.x -> ss.u[1]", "int.du -> ss.u[1]"], "input ss.u[1] is already connected"),
+        (["int.x -> ss.u[2]", "ss.y -> ss.u"], "input ss.u is already connected"),
+        (["ss.y[0] -> int.u"], "elements count from 1"),
+    ],
+)
+def test_element_selections_are_checked_for_size_before_running(tmp_path, connections, message):
+    ss, integ = build("statespace", 2), build("integrator", 3)
+    path = tmp_path / "s.yaml"
+    lines = "".join(f"  - {c}\n" for c in connections)
+    path.write_text(
+        f"time: {{stop: 1}}\nunits:\n  ss: {{kind: fmu, path: {ss}}}\n"
+        f"  int: {{kind: fmu, path: {integ}}}\nconnections:\n{lines}"
+    )
+    with pytest.raises(ScenarioError) as err:
+        plan_scenario(path, [ss.parent.parent])
+    assert any(message in p.message for p in err.value.problems), err.value.problems

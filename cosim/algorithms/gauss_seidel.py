@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from cosim.algorithms.base import Algorithm
+from cosim.algorithms.elements import Gathered, Selected
 from cosim.algorithms.ordering import step_order
 from cosim.errors import LinkError, RunStopped, UnitError
 from cosim.system import Connection, SystemStructure, UnitEntry
@@ -49,7 +50,9 @@ from cosim.unit import EarlyStop, StopRequested
 
 # raised through as they are: a unit of a partition failed, the link to it, a stop request
 _PASS = (UnitError, LinkError, RunStopped)
-_Source = tuple[str, "_Slot", str, bool]  # (input port, source slot, output port, delayed)
+# (input port, source slot or an element adapter of cosim.algorithms.elements, output port,
+# delayed)
+_Source = tuple[str, Any, str, bool]
 
 
 @dataclass
@@ -81,6 +84,12 @@ class _Slot:
             return self.prev_outputs[port]
         return self.outputs[port]
 
+    def initial_value(self, port: str, known: set[str], reader_feedthrough: bool) -> Any:
+        """What initialisation passes to a reader (module docstring), None if nothing yet."""
+        if self.name in known and (reader_feedthrough or not self.feedthrough):
+            return self.outputs[port]
+        return None
+
 
 class GaussSeidel(Algorithm):
     """The multi-rate Gauss-Seidel scheduler; owns the slots of the units it was given."""
@@ -111,7 +120,18 @@ class GaussSeidel(Algorithm):
     def connect(self, connection: Connection) -> None:
         self.system.connections.append(connection)
         c = connection
-        self._slots[c.dst].sources.append((c.dst_port, self._slots[c.src], c.src_port, c.delay))
+        dst, source = self._slots[c.dst], self._slots[c.src]
+        src: Any = source if c.src_elements is None else Selected(source, c.src_elements)
+        if c.dst_elements is None:
+            dst.sources.append((c.dst_port, src, c.src_port, c.delay))
+            return
+        gathered = next((s for d, s, _, _ in dst.sources if d == c.dst_port), None)
+        if not isinstance(gathered, Gathered):
+            entry = dst.entry
+            port = entry.description.input(c.dst_port)
+            gathered = Gathered(entry.initial_inputs.get(c.dst_port, port.start_value()))
+            dst.sources.append((c.dst_port, gathered, "", False))
+        gathered.add(c.dst_elements, src, c.src_port, c.delay)
 
     @property
     def order(self) -> list[str]:
@@ -175,11 +195,11 @@ class GaussSeidel(Algorithm):
 
     def _start(self, slot: _Slot, known: set[str]) -> None:
         unit = slot.entry.unit
-        values = {
-            dst: src.outputs[port]
-            for dst, src, port, _ in slot.sources
-            if src.name in known and (slot.feedthrough or not src.feedthrough)
-        }
+        values = {}
+        for dst, src, port, _ in slot.sources:
+            value = src.initial_value(port, known, slot.feedthrough)
+            if value is not None:
+                values[dst] = value
         if values:
             unit.set_inputs(values)
         unit.start()

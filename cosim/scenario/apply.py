@@ -23,7 +23,8 @@ from cosim.scenario.partitions import check_partitions, crossing_loops, owners
 from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
-from cosim.system import Connection, SystemStructure, check_connection
+from cosim.portnames import selection, selection_text
+from cosim.system import Connection, SystemStructure, check_connection, overlap
 from cosim.time import to_s
 
 
@@ -177,18 +178,21 @@ def _connect(system: SystemStructure, item, where: str, problems: Problems) -> N
     try:
         src, sp = parse_endpoint(item.src)
         dst, dp = parse_endpoint(item.dst)
+        sp, src_el = selection(sp)
+        dp, dst_el = selection(dp)
     except ValueError as e:
         problems.add(where, str(e))
         return
     if {src, dst} & problems.broken_units:
         return
-    conn = Connection(src, sp, dst, dp, item.delay)
+    conn = Connection(src, sp, dst, dp, item.delay, src_el, dst_el)
     found = check_connection(system, conn)
     for message in found:
         problems.add(where, message)
     if not found:
-        if any(c.dst == dst and c.dst_port == dp for c in system.connections):
-            problems.add(where, f"input {dst}.{dp} is already connected")
+        if any(overlap(c, conn) for c in system.connections):
+            target = selection_text(dp, dst_el)
+            problems.add(where, f"input {dst}.{target} is already connected")
             return
         system.connections.append(conn)
 

@@ -123,6 +123,7 @@ class ProxyUnit(Unit):
         self._description = UnitDescription(
             outputs=tuple(p for p in real.outputs if p.name in wanted),
             feedthrough=real.feedthrough,
+            state_outputs=tuple(p for p in real.state_outputs if p in wanted),
             kind="remote",
             info={"partition": owner, "kind": real.kind},
         )
