@@ -32,7 +32,8 @@ class Connection:
     def __str__(self) -> str:
         arrow = "-(delay)->" if self.delay else "->"
         src = selection_text(self.src_port, self.src_elements)
-        return f"{self.src}.{src} {arrow} {self.dst}.{selection_text(self.dst_port, self.dst_elements)}"
+        dst = selection_text(self.dst_port, self.dst_elements)
+        return f"{self.src}.{src} {arrow} {self.dst}.{dst}"
 
 
 @dataclass

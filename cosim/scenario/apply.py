@@ -16,6 +16,7 @@ import numpy as np
 
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
 from cosim.errors import PortError, ScenarioError
+from cosim.portnames import selection, selection_text
 from cosim.scenario.events import add_events, event_signals
 from cosim.scenario.files import PathPolicy
 from cosim.scenario.loader import load_scenario
@@ -23,7 +24,6 @@ from cosim.scenario.partitions import check_partitions, crossing_loops, owners
 from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
-from cosim.portnames import selection, selection_text
 from cosim.system import Connection, SystemStructure, check_connection, overlap
 from cosim.time import to_s
 
