@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -102,8 +103,6 @@ def _build_into(spec: Model, fmi: int, xml: str, token: str, target: Path) -> No
                 zf.write(p, f"sources/{p.name}")
         cache.commit(entry, target)
     finally:
-        import shutil
-
         shutil.rmtree(work, ignore_errors=True)
 
 
@@ -340,3 +339,11 @@ def _var3(v: Var, vr: int, vrs: dict[str, int], spec: Model) -> str:
     if children:
         return f"<{v.type}{_attrs(**attrs)}>{children}</{v.type}>"
     return f"<{v.type}{_attrs(**attrs)}/>"
+
+
+if __name__ == "__main__":  # python tests/thirdparty_build.py bouncing 2 out/
+    import sys
+
+    name, fmi, out = sys.argv[1], int(sys.argv[2]), Path(sys.argv[3])
+    out.mkdir(parents=True, exist_ok=True)
+    print(shutil.copy(build(name, fmi), out / file_name(name, fmi)))
