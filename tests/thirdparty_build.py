@@ -58,7 +58,7 @@ def build(model: str, fmi: int) -> Path:
     spec = MODELS[model]
     if fmi not in spec.fmi:
         raise ValueError(f"{model} has no FMI {fmi} variant")
-    sources = [SRC / "model.h", SRC / f"fmi{fmi}_glue.c", SRC / f"{model}.c"]
+    sources = [SRC / "model.h", SRC / "glue.h", SRC / f"fmi{fmi}_glue.c", SRC / f"{model}.c"]
     h = hashlib.sha256(str(spec).encode() + CC.encode() + " ".join(CFLAGS).encode())
     for p in sources:
         h.update(p.read_bytes())
@@ -99,7 +99,12 @@ def _build_into(spec: Model, fmi: int, xml: str, token: str, target: Path) -> No
             zf.write(lib, lib.relative_to(work / "fmu").as_posix())
             for name, text in spec.resources.items():
                 zf.writestr(f"resources/{name}", text)
-            for p in (SRC / "model.h", SRC / f"fmi{fmi}_glue.c", SRC / f"{spec.name}.c"):
+            for p in (
+                SRC / "model.h",
+                SRC / "glue.h",
+                SRC / f"fmi{fmi}_glue.c",
+                SRC / f"{spec.name}.c",
+            ):
                 zf.write(p, f"sources/{p.name}")
         cache.commit(entry, target)
     finally:

@@ -13,8 +13,7 @@
 #include "model.h"
 #include MODEL_SOURCE
 #include "vars.h"
-
-typedef enum { PH_INSTANTIATED, PH_INIT, PH_STEP, PH_TERMINATED } Phase;
+#include "glue.h"
 
 typedef struct {
     ModelData d;
@@ -59,18 +58,6 @@ static fmi2Status fail(Instance *i, const char *fmt, ...) {
     return fmi2Error;
 }
 
-static const VarInfo *find(unsigned vr) {
-    for (size_t k = 0; k < N_VARS; k++)
-        if (VARS[k].vr == vr) return &VARS[k];
-    return NULL;
-}
-
-static int phase_bit(Instance *i) {
-    return i->phase == PH_INSTANTIATED ? SET_INSTANTIATED : i->phase == PH_INIT ? SET_INIT : SET_STEP;
-}
-
-#define FIELD(i, v) ((char *)&(i)->d + (v)->offset)
-
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
@@ -95,15 +82,11 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
         free(i);
         return NULL;
     }
-    const char *loc = location ? location : "";
-    if (strncmp(loc, "file://", 7) == 0) loc += 7;
-    snprintf(i->resources, sizeof i->resources, "%s%s", loc,
-             (*loc && loc[strlen(loc) - 1] != '/') ? "/" : "");
+    resources_folder(i->resources, sizeof i->resources, location);
     i->env.log = glue_log;
     i->env.inst = i;
     i->env.resources = i->resources;
-    vars_start(&i->d);
-    if (model_instantiate(&i->d, &i->env)) { free(i); return NULL; }
+    if (glue_reset(&i->d, &i->env)) { free(i); return NULL; }
     i->phase = PH_INSTANTIATED;
     return i;
 }
@@ -130,9 +113,7 @@ fmi2Status fmi2Terminate(fmi2Component c) { I(c)->phase = PH_TERMINATED; return 
 
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *i = I(c);
-    memset(&i->d, 0, sizeof i->d);
-    vars_start(&i->d);
-    if (model_instantiate(&i->d, &i->env)) return fail(i, "reset failed");
+    if (glue_reset(&i->d, &i->env)) return fail(i, "reset failed");
     i->phase = PH_INSTANTIATED;
     i->terminated = 0;
     return fmi2OK;
@@ -140,7 +121,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 static fmi2Status check_set(Instance *i, const VarInfo *v, unsigned vr, const char *fn) {
     if (!v) return fail(i, "%s: unknown value reference %u", fn, vr);
-    if (!(v->settable & phase_bit(i)))
+    if (!(v->settable & phase_bit(i->phase)))
         return fail(i, "%s: variable %s cannot be set in this phase", fn, v->name);
     return fmi2OK;
 }
@@ -239,12 +220,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     Instance *i = I(c);
     if (i->phase != PH_STEP) return fail(i, "fmi2DoStep: not in step mode");
     if (i->terminated) return fail(i, "fmi2DoStep: the model has already terminated");
-    if (fabs(t - i->d.time) > 1e-9 * fmax(1.0, fabs(t)))
-        return fail(i, "fmi2DoStep: communication point %.17g is not the FMU's time %.17g", t, i->d.time);
-    i->env.terminate = 0;
-    i->env.end_time = t + h;
-    if (model_step(&i->d, t, h, &i->env)) return fail(i, "fmi2DoStep: the model failed");
-    i->d.time = i->env.end_time;
+    char err[256];
+    if (glue_step(&i->d, &i->env, t, h, err, sizeof err)) return fail(i, "fmi2DoStep: %s", err);
     i->last_time = i->d.time;
     if (i->env.terminate) {
         i->terminated = 1;

@@ -13,8 +13,7 @@
 #include "model.h"
 #include MODEL_SOURCE
 #include "vars.h"
-
-typedef enum { PH_INSTANTIATED, PH_INIT, PH_STEP, PH_TERMINATED } Phase;
+#include "glue.h"
 
 typedef struct {
     ModelData d;
@@ -46,18 +45,6 @@ static fmi3Status fail(Instance *i, const char *fmt, ...) {
     if (i && i->logger) i->logger(i->envp, fmi3Error, "logStatusError", text);
     return fmi3Error;
 }
-
-static const VarInfo *find(unsigned vr) {
-    for (size_t k = 0; k < N_VARS; k++)
-        if (VARS[k].vr == vr) return &VARS[k];
-    return NULL;
-}
-
-static int phase_bit(Instance *i) {
-    return i->phase == PH_INSTANTIATED ? SET_INSTANTIATED : i->phase == PH_INIT ? SET_INIT : SET_STEP;
-}
-
-#define FIELD(i, v) ((char *)&(i)->d + (v)->offset)
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
@@ -106,14 +93,11 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
         free(i);
         return NULL;
     }
-    const char *loc = res ? res : "";
-    snprintf(i->resources, sizeof i->resources, "%s%s", loc,
-             (*loc && loc[strlen(loc) - 1] != '/') ? "/" : "");
+    resources_folder(i->resources, sizeof i->resources, res);
     i->env.log = glue_log;
     i->env.inst = i;
     i->env.resources = i->resources;
-    vars_start(&i->d);
-    if (model_instantiate(&i->d, &i->env)) { free(i); return NULL; }
+    if (glue_reset(&i->d, &i->env)) { free(i); return NULL; }
     i->phase = PH_INSTANTIATED;
     return i;
 }
@@ -139,9 +123,7 @@ fmi3Status fmi3Terminate(fmi3Instance c) { I(c)->phase = PH_TERMINATED; return f
 
 fmi3Status fmi3Reset(fmi3Instance c) {
     Instance *i = I(c);
-    memset(&i->d, 0, sizeof i->d);
-    vars_start(&i->d);
-    if (model_instantiate(&i->d, &i->env)) return fail(i, "reset failed");
+    if (glue_reset(&i->d, &i->env)) return fail(i, "reset failed");
     i->phase = PH_INSTANTIATED;
     i->terminated = 0;
     return fmi3OK;
@@ -149,7 +131,7 @@ fmi3Status fmi3Reset(fmi3Instance c) {
 
 static fmi3Status check_set(Instance *i, const VarInfo *v, unsigned vr, const char *fn) {
     if (!v) return fail(i, "%s: unknown value reference %u", fn, vr);
-    if (!(v->settable & phase_bit(i)))
+    if (!(v->settable & phase_bit(i->phase)))
         return fail(i, "%s: variable %s cannot be set in this phase", fn, v->name);
     return fmi3OK;
 }
@@ -287,12 +269,8 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     *last = i->d.time;
     if (i->phase != PH_STEP) return fail(i, "fmi3DoStep: not in step mode");
     if (i->terminated) return fail(i, "fmi3DoStep: the model has already terminated");
-    if (fabs(t - i->d.time) > 1e-9 * fmax(1.0, fabs(t)))
-        return fail(i, "fmi3DoStep: communication point %.17g is not the FMU's time %.17g", t, i->d.time);
-    i->env.terminate = 0;
-    i->env.end_time = t + h;
-    if (model_step(&i->d, t, h, &i->env)) return fail(i, "fmi3DoStep: the model failed");
-    i->d.time = i->env.end_time;
+    char err[256];
+    if (glue_step(&i->d, &i->env, t, h, err, sizeof err)) return fail(i, "fmi3DoStep: %s", err);
     *last = i->d.time;
     if (i->env.terminate) {
         i->terminated = 1;
