@@ -40,7 +40,7 @@ class Subject:
         self.name = name
         self.step = registry.factory(name)()
         self.dt = float(self.step.default_parameters()[0])
-        self.unit = FmuUnit(name, build_fmu(self.step, 2))
+        self.unit = FmuUnit(name, build_fmu(self.step, 2), feedthrough=True)
         self.unit.setup({}, 0)
         self.unit.set_inputs(inputs_of(self.step))
         self.unit.start()

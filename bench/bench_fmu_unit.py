@@ -49,7 +49,7 @@ def bench_version(version: int, steps: int, repeat: int) -> dict[str, float]:
     e = np.array([0.01, -0.02])
     out: dict[str, float] = {}
 
-    unit = FmuUnit("bench", path)
+    unit = FmuUnit("bench", path, feedthrough=True)
     unit.setup({}, 0)
     unit.start()
     api = unit._api  # the thin FMI layer the unit itself uses
@@ -64,7 +64,7 @@ def bench_version(version: int, steps: int, repeat: int) -> dict[str, float]:
         )
     unit.end()
 
-    unit = FmuUnit("bench", path)
+    unit = FmuUnit("bench", path, feedthrough=True)
     unit.setup({}, 0)
     unit.start()
     api = unit._api
@@ -79,7 +79,7 @@ def bench_version(version: int, steps: int, repeat: int) -> dict[str, float]:
     out["raw set+do+get (choke point)"] = best_us(raw_cycle, steps, repeat)
     unit.end()
 
-    unit = FmuUnit("bench", path)
+    unit = FmuUnit("bench", path, feedthrough=True)
     unit.setup({}, 0)
     unit.start()
     inputs = {"e": e}

@@ -33,7 +33,7 @@ def chain_fmu():
 
 def run_ours(path, n_units: int, steps: int) -> tuple[float, np.ndarray]:
     system = SystemStructure()
-    units = [FmuUnit(f"pid{i}", path) for i in range(n_units)]
+    units = [FmuUnit(f"pid{i}", path, feedthrough=True) for i in range(n_units)]
     for i, unit in enumerate(units):
         system.add(unit, DT_NS, initial_inputs={"r": np.ones(6)} if i == 0 else {})
     for i in range(n_units - 1):

@@ -130,7 +130,9 @@ def bench_akf_fmu() -> None:
         path = build_fmu(make_akf(window=window), 2)
         system = SystemStructure()
         system.add(Sinusoid("pose", size=6), period)
-        system.add(FmuUnit("akf", path), period, initial_inputs={"valid": np.ones(1)})
+        system.add(
+            FmuUnit("akf", path, feedthrough=True), period, initial_inputs={"valid": np.ones(1)}
+        )
         system.connect("pose", "y", "akf", "z")
         n = 2000
         best = float("inf")

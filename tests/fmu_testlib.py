@@ -202,7 +202,7 @@ def closed_loop(step: StepFunction, fmu_path, n: int) -> np.ndarray:
     dt = float(step.default_parameters()[0])
     dt_ns = round(dt * 1e9)
     plant = FeedbackPlant(step, dt)
-    unit = FmuUnit("ctrl", fmu_path)
+    unit = FmuUnit("ctrl", fmu_path, feedthrough=True)
     ys = np.zeros((n, step.n_y))
     try:
         unit.setup({}, 0)

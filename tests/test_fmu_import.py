@@ -173,8 +173,12 @@ def test_every_variable_type_keeps_its_exact_value(version):
 
 @pytest.mark.parametrize("version", BOTH)
 def test_output_timing_per_port_from_model_structure(version):
-    """integrator: x (dependencies="") is valid at t + h, du (depends on u) at t; a ramp u(t)
-    from a built-in signal: du(t) = gain u(t) at the same instant, x equals fmpy's."""
+    """integrator: x (dependencies="") is valid at t + h after doStep(t, h); du = gain u and
+    sum = x + u depend on u: read at t after u(t) is set, before the step (y(t) = f(x(t), u(t))).
+    Driven by a built-in sinusoid: x equals fmpy's; du(t) = 2.5 u(t) and sum(t) = x(t) + u(t)
+    at the same instant. (fmpy records every output after doStep(t, h) at t + h with u(t) still
+    held, so its sum at t + h is x(t + h) + u(t): a direct output one input sample late.)"""
+    from cosim.system import Connection
     from cosim.units.signals import Sinusoid
 
     path = build("integrator", version)
@@ -182,20 +186,20 @@ def test_output_timing_per_port_from_model_structure(version):
     desc = unit.describe()
     assert desc.feedthrough and desc.state_outputs == ("x",)
     system = SystemStructure()
-    src = Sinusoid("u", 1, "")
-    system.add(src, 125_000_000, parameters={"amplitude": np.array([1.0]),
-                                             "omega": np.array([2.0])})  # fmt: skip
+    params = {"amplitude": np.array([1.0]), "omega": np.array([2.0])}
+    system.add(Sinusoid("u", 1, ""), 125_000_000, parameters=params)
     system.add(unit, 125_000_000)
-    from cosim.system import Connection
-
     system.connections.append(Connection("u", "y", "int", "u"))
-    obs = collect(system, 1_000_000_000, ["u.y", "int.x", "int.du"])
-    u = np.array([r["u.y"][0] for r in obs.rows])
-    assert np.array_equal([r["int.du"][0] for r in obs.rows], 2.5 * u)  # gain from resources
+    obs = collect(system, 1_000_000_000, ["u.y", "int.x", "int.du", "int.sum"])
+    u, x, du, total = (np.array([r[s][0] for r in obs.rows]) for s in obs.signals)
     t = np.array(obs.times) / 1e9
     signal = np.array(list(zip(t, u, strict=True)), dtype=[("time", float), ("u", float)])
     ref = reference(path, 1.0, 0.125, input=signal)
-    assert np.array_equal([r["int.x"][0] for r in obs.rows], ref["x"])
+    assert np.any(np.diff(u) != 0)
+    assert np.array_equal(x, ref["x"])
+    assert np.array_equal(du, 2.5 * u)  # the gain from resources/gain.txt
+    assert np.array_equal(total, ref["x"] + u)
+    assert np.array_equal(ref["sum"][1:], ref["x"][1:] + u[:-1])  # fmpy's, one sample late
 
 
 @pytest.mark.parametrize("version", BOTH)

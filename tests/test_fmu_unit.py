@@ -27,7 +27,7 @@ DT_NS = 1_000_000
 def pi_unit(built, request):
     """A started FmuUnit of the test controller; FMI version from the test parameter."""
     step, path = built("test_pi", request.param)
-    unit = FmuUnit("pi", path)
+    unit = FmuUnit("pi", path, feedthrough=True)
     unit.setup({}, 0)
     unit.start()
     yield step, unit
@@ -118,7 +118,7 @@ def test_serialized_state_moves_to_another_instance(built, pi_unit):
     plant = FeedbackPlant(step, 1e-3)
     _run(unit, step, 0, 250, plant)
     blob = unit.serialize_state(unit.save_state())
-    other = FmuUnit("copy", unit.path)
+    other = FmuUnit("copy", unit.path, feedthrough=True)
     try:
         other.setup({}, 0)
         other.start()
@@ -136,7 +136,7 @@ def test_serialized_state_moves_to_another_instance(built, pi_unit):
 def test_foreign_or_damaged_state_blob_is_rejected(built, pi_unit, tmp_path):
     step, unit = pi_unit
     version = unit.fmi_version
-    alien = FmuUnit("alien", build_fmu(make_test_pi(kp=1.25), version))
+    alien = FmuUnit("alien", build_fmu(make_test_pi(kp=1.25), version), feedthrough=True)
     try:
         alien.setup({}, 0)
         alien.start()
@@ -208,7 +208,7 @@ def test_nan_output_raises_naming_function_and_status(pi_unit):
 @pytest.mark.parametrize("version", [2, 3])
 def test_parameters_and_start_values_are_applied_at_setup(built, version):
     step, path = built("test_pi", version)
-    unit = FmuUnit("pi", path, start_values={"e": [0.2, 0.4]})
+    unit = FmuUnit("pi", path, feedthrough=True, start_values={"e": [0.2, 0.4]})
     try:
         unit.setup({"kp": np.array([1.5])}, 0)
         unit.start()
@@ -240,7 +240,9 @@ def test_master_reports_an_fmu_failure_as_unit_error(built, version):
 
     _, path = built("test_pi", version)
     system = SystemStructure()
-    system.add(FmuUnit("pi", path), DT_NS, initial_inputs={"e": np.array([np.nan, 0.0])})
+    system.add(
+        FmuUnit("pi", path, feedthrough=True), DT_NS, initial_inputs={"e": np.array([np.nan, 0.0])}
+    )
     run = execution.Execution(system, 0, 10 * DT_NS)
     with pytest.raises(UnitError, match=f"fmi{version}DoStep returned fmi{version}Error") as info:
         run.run()
@@ -251,7 +253,7 @@ def test_master_reports_an_fmu_failure_as_unit_error(built, version):
 def test_start_time_off_grid_fires_the_next_grid_sample(built, version):
     """Started at 2.5 ms, the first sample is t_3 = 3 ms, fired by doStep(2.5 ms, 1 ms)."""
     step, path = built("test_pi", version)
-    unit = FmuUnit("pi", path, start_values={"e": [0.1, 0.2]})
+    unit = FmuUnit("pi", path, feedthrough=True, start_values={"e": [0.1, 0.2]})
     try:
         unit.setup({}, 2_500_000)
         unit.start()

@@ -8,8 +8,8 @@ file into an FMU. Models (after the FMI standard's reference set):
     bouncing     a ball with events (logged)          states with initial="exact": h, v
     stair        Int32 counter, asks to stop at 9 s   terminate request
     feedthrough  every variable type in = out         outputs depend on their inputs
-    integrator   der(x) = gain u; du = gain u         x: no dependency, du: feedthrough;
-                                                      gain from resources/gain.txt
+    integrator   der(x) = gain u; du = gain u,        x: no dependency, du and sum:
+                 sum = x + u                          feedthrough; gain from resources
     statespace   der(x) = A x + B u, y = C x          FMI 3 arrays (FMI 2: scalars x[1] ..)
     clocked      a periodic input clock (FMI 3)       time-based clock
 """
@@ -136,6 +136,7 @@ MODELS = {
                 Var("u", "Float64", "input", "continuous", None, 0.0),
                 Var("x", "Float64", "output", "continuous", "exact", 0.0, depends=()),
                 Var("du", "Float64", "output", "continuous", "calculated", depends=("u",)),
+                Var("sum", "Float64", "output", "continuous", "calculated", depends=("u", "x")),
                 Var("gain", "Float64", "local", "fixed", "calculated"),
             ),
             resources={"gain.txt": "2.5\n"},

@@ -2,11 +2,17 @@
 
 Variables map to typed vector ports (cosim.units.fmu_variables): every FMI 2 / FMI 3 numeric
 and Boolean type keeps its own dtype through set/get (an Int64 is never rounded through a
-float); FMI 3 arrays and structured names (`tau[1]` ..) are vector ports. Output timing per
-port comes from ModelStructure (an output that depends on no input is valid at t + dt after
-doStep(t, dt)); `feedthrough=` overrides it for every port. Value references are resolved
-once, at construction; the hot path (set inputs, doStep, get outputs) is one fmiSet<Type> /
-fmiDoStep / fmiGet<Type> per FMI type used, on preallocated ctypes arrays.
+float); FMI 3 arrays and structured names (`tau[1]` ..) are vector ports. Value references
+are resolved once, at construction; the hot path (set inputs, doStep, get outputs) is one
+fmiSet<Type> / fmiDoStep / fmiGet<Type> per FMI type used, on preallocated ctypes arrays.
+
+Output timing, per port, from ModelStructure (cosim.unit):
+- an output that depends on no input is a state port: read after doStep(t, dt), valid at t + dt;
+- an output that depends on inputs is direct feedthrough: read at t after the inputs of t are
+  set and BEFORE doStep(t, dt), so it is y(t) = f(x(t), u(t)) as the standard defines it.
+`feedthrough=True` overrides this with the discrete-controller convention of our exported
+FMUs (every output read after doStep(t, dt) is the sample computed from the inputs at t, the
+value AT t); `feedthrough=False` makes every output a state port.
 
 Lifecycle (see cosim.unit): construct (reads modelDescription only; refuses start values
 the standard does not allow to be set, naming the rule) -> setup (extract, instantiate, set
@@ -124,10 +130,11 @@ class FmuUnit(Unit):
         self._par, self._unsettable = settable(md, v)
         api_cls = Fmi2Api if v == 2 else Fmi3Api
         self._api_cls: type[FmiApi] = api_cls
-        self._inputs, self._outputs = (
-            _Block(self._in, api_cls.types),
-            _Block(self._out, api_cls.types),
-        )
+        self._inputs = _Block(self._in, api_cls.types)
+        direct = [m for m in self._out if feedthrough is None and m.feedthrough]
+        self._direct = _Block(direct, api_cls.types)  # got before doStep (module docstring)
+        self._after = _Block([m for m in self._out if m not in direct], api_cls.types)
+        self._direct_fresh = False  # the direct ports hold the values read before the step
         self._maps = {m.port.name: m for m in (*self._in, *self._par)}
         self.start_values = self._checked(dict(start_values or {}))
         self._api: FmiApi | None = None
@@ -226,6 +233,7 @@ class FmuUnit(Unit):
         self._refresh_inputs()
         self._started = False
         self._stop_at = None
+        self._direct_fresh = False
 
     def _refresh_inputs(self) -> None:
         self._inputs.get(self._fmi)
@@ -237,6 +245,7 @@ class FmuUnit(Unit):
             view, s, _ = where[name]
             view[s] = value
         self._dirty = True
+        self._direct_fresh = False
 
     def _flush(self) -> None:
         self._inputs.set(self._fmi)
@@ -247,12 +256,16 @@ class FmuUnit(Unit):
             self._flush()
         self._fmi.exit_initialization()
         self._started = True
+        self._direct_fresh = False
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         if self._stop_at is not None:  # asked to end when its last step completed: end here
             raise StopRequested(self._stop_reason, at_ns=t_ns)
         if self._dirty:
             self._flush()
+        if self._direct.groups:  # y(t) from the inputs of t, before the step
+            self._direct.get(self._fmi)
+            self._direct_fresh = True
         result = self._fmi.do_step(t_ns / 1e9, dt_ns / 1e9)
         if result is not None:
             self._request_stop(result, t_ns, dt_ns)
@@ -276,9 +289,11 @@ class FmuUnit(Unit):
     def get_outputs(self) -> dict[str, np.ndarray]:
         if self._dirty:
             self._flush()
-        out = self._outputs
-        out.get(self._fmi)
-        return {name: np.array(view[s], dtype=dt) for name, (view, s, dt) in out.where.items()}
+        if not self._direct_fresh:  # at start, after a restore: read them now
+            self._direct.get(self._fmi)
+        self._after.get(self._fmi)
+        where = {**self._direct.where, **self._after.where}
+        return {m.port.name: _typed(where[m.port.name]) for m in self._out}
 
     def reset(self) -> None:
         """Back to the state right after start() (or after setup() if not started)."""
@@ -316,6 +331,7 @@ class FmuUnit(Unit):
         self._fmi.set_state(state.pointer)
         self._refresh_inputs()
         self._stop_at = None
+        self._direct_fresh = False
 
     def serialize_state(self, state: FmuState) -> bytes:
         self._require_state()
@@ -330,6 +346,11 @@ class FmuUnit(Unit):
     def _require_state(self) -> None:
         if not self.supports_state:
             raise NotImplementedError(f"FMU {self.path.name} cannot get and set its state")
+
+
+def _typed(slot: tuple[np.ndarray, slice, str]) -> np.ndarray:
+    view, s, dtype = slot
+    return np.array(view[s], dtype=dtype)
 
 
 def _refuse_clocks(path: Path, md: Any) -> None:

@@ -1,11 +1,12 @@
 /* der(x) = gain * u with the gain read from resources/gain.txt at instantiation (explicit
- * Euler with the communication step). Output x depends on the state only; output du = gain u
- * depends on the input (direct feedthrough): one FMU with both output timings. */
+ * Euler with the communication step). Output x depends on the state only; du = gain u and
+ * sum = x + u depend on the input (direct feedthrough, sum with state): both timings. */
 typedef struct {
     double time;
     double u;
     double x;
     double du;
+    double sum;
     double gain;
 } ModelData;
 
@@ -23,7 +24,10 @@ static int model_instantiate(ModelData *m, Env *env) {
     fclose(f);
     return 0;
 }
-static void model_calc(ModelData *m) { m->du = m->gain * m->u; }
+static void model_calc(ModelData *m) {
+    m->du = m->gain * m->u;
+    m->sum = m->x + m->u;
+}
 static int model_init(ModelData *m, Env *env) { (void)env; model_calc(m); return 0; }
 static int model_step(ModelData *m, double t, double h, Env *env) {
     (void)t, (void)env;
