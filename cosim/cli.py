@@ -78,6 +78,12 @@ def _run_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     r.add_argument("--variant", help="of a comparison scenario, run only this variant")
     r.add_argument(
+        "--format",
+        choices=("csv", "npy"),
+        help="results time series: timeseries.csv or timeseries.npy (default: the scenario's "
+        "record.format, csv)",
+    )
+    r.add_argument(
         "--realtime",
         nargs="?",
         const=1.0,
@@ -124,13 +130,13 @@ def _run(args: argparse.Namespace) -> int:
 
         return run_cli(plan, folder, args)
     if plan.variants and args.variant is None:
-        return _compare(plan, folder, not args.quiet, stop)
+        return _compare(plan, folder, not args.quiet, stop, args.format)
     if args.variant is not None:
         if args.variant not in plan.variants:
             known = ", ".join(plan.variants) or "none (no compare section)"
             raise UsageError(f"--variant: no variant {args.variant!r}; variants: {known}")
         plan, folder = plan.variants[args.variant], folder / slug(args.variant)
-    result = run_plan(plan, folder, progress=not args.quiet, stop_ns=stop, realtime=args.realtime)
+    result = run_plan(plan, folder, not args.quiet, stop, args.realtime, fmt=args.format)
     print(f"results: {result.folder}/")
     if result.overruns is not None:
         o = result.overruns
@@ -151,10 +157,10 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _compare(plan, folder: Path, progress: bool, stop: int | None) -> int:
+def _compare(plan, folder: Path, progress: bool, stop: int | None, fmt: str | None) -> int:
     from cosim.compare import run_comparison
 
-    results = run_comparison(plan, folder, progress=progress, stop_ns=stop)
+    results = run_comparison(plan, folder, progress=progress, stop_ns=stop, fmt=fmt)
     for name, r in results.items():
         print(f"{name}: {r.folder}/ ({r.real_time_factor:.1f}x real time)")
     print((folder / "comparison.md").read_text().rstrip())

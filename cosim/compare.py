@@ -36,12 +36,13 @@ def run_comparison(
     progress: bool = True,
     stop_ns: int | None = None,
     note: Callable[[str], None] | None = None,
+    fmt: str | None = None,
 ):
     """Run every variant, then tabulate and overlay. Returns {variant: RunResult}.
 
     The comparison folder is fresh and swapped in at the end like a run's (cosim.run)."""
     from cosim.plots import plot_comparison
-    from cosim.recording import read_csv
+    from cosim.recording import read_recording
     from cosim.report import AnalysisPlan
     from cosim.run import run_plan
     from cosim.tables import comparison_table
@@ -52,7 +53,7 @@ def run_comparison(
     with ResultsFolder(folder, say) as rf:
         try:
             results = {
-                name: run_plan(p, rf.path / slug(name), progress, stop_ns, note=say)
+                name: run_plan(p, rf.path / slug(name), progress, stop_ns, note=say, fmt=fmt)
                 for name, p in plan.variants.items()
             }
         except BaseException:
@@ -71,7 +72,7 @@ def run_comparison(
         (rf.path / "comparison.md").write_text("\n".join(lines))
         summary = {"variants": {n: str(r.folder) for n, r in results.items()}, "metrics": runs}
         (rf.path / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
-        recs = {name: read_csv(rf.path / r.folder.name / r.csv.name) for name, r in results.items()}
+        recs = {n: read_recording(rf.path / r.folder.name / r.csv.name) for n, r in results.items()}
         for spec in AnalysisPlan.of(plan, stop_ns).plots:
             if spec.name in cfg.plots:
                 plot_comparison(recs, spec, rf.path)

@@ -80,6 +80,10 @@ class Execution:
         """The value of an output valid at the current instant."""
         return self.algorithm.value(unit, port, self.now_ns)
 
+    def reader(self, unit: str, port: str) -> Callable[[int], np.ndarray]:
+        """`value(unit, port)` as a function of the instant observed, looked up once."""
+        return self.algorithm.reader(unit, port)
+
     def step_counts(self) -> dict[str, int]:
         return self.algorithm.step_counts()
 

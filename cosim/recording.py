@@ -1,17 +1,28 @@
-"""A recorded run in memory, and the CSV time series a results folder holds.
+"""A recorded run in memory, and the time-series files a results folder holds (CSV or .npy).
 
 The CSV layout is the FMI cross-check style the recorder writes: a header
 ``time,<unit>.<port>[1],...,<unit>.<port>[n],...`` (vector ports expanded with 1-based
 indices, scalar ports as ``unit.port``), then one row per recorded instant, time in seconds.
-
 A run that crashed leaves a partial file whose last line may be cut mid-way; the recorder ends
 every complete row with a newline, so an unterminated last line is incomplete and dropped.
+
+The binary layout (timeseries.npy) is one NumPy .npy file of records. Why .npy: NumPy is
+already the toolkit's array library, so it costs no dependency (Arrow/Parquet would add a
+large one for one table); any NumPy reads it (`np.load`), it maps into memory for long runs,
+and each port keeps its own type (an Int64 stays an integer). Fields: `time_ns` (int64, the
+exact instant), then one per signal named ``unit.port``, of the port's dtype and shape
+(size,). The header is padded to a fixed length and its row count rewritten in place after
+every block (data first): after a crash the file holds whole blocks and `read_npy` reads every
+whole record there. Both readers give the same Recording, bit for bit (float64 values; the
+time in seconds is the int64 nanoseconds divided by 1e9, which is what the CSV text reads as).
 """
 
 from __future__ import annotations
 
+import ast
 import csv
 import io
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +42,15 @@ class UnknownSignalError(CosimError, LookupError):
 
 class CsvFormatError(CosimError, ValueError):
     """A time-series file that is not in the recorder's layout (names the file and line)."""
+
+
+class NpyFormatError(CosimError, ValueError):
+    """A .npy file that is not a recording (names the file)."""
+
+
+NPY_MAGIC = b"\x93NUMPY"
+TIME_FIELD = "time_ns"
+_ROWS_WIDTH = 20  # digits the row count of a .npy header may grow to
 
 
 @dataclass
@@ -170,3 +190,61 @@ def write_csv(rec: Recording, path: str | Path) -> Path:
         if table is not None:
             np.savetxt(f, table, fmt="%.17g", delimiter=",")
     return path
+
+
+def record_dtype(ports: list[tuple[str, int, str]]) -> np.dtype:
+    """The .npy record of one row: time_ns, then each (name, size, dtype) signal."""
+    fields: list[tuple] = [(TIME_FIELD, "<i8")]
+    fields += [(name, np.dtype(dtype).newbyteorder("<"), (size,)) for name, size, dtype in ports]
+    return np.dtype(fields)
+
+
+def npy_header(dtype: np.dtype, rows: int) -> bytes:
+    """The .npy header of `rows` records, of the same length whatever `rows` is."""
+    descr = np.lib.format.dtype_to_descr(dtype)
+
+    def text(n: str) -> str:
+        return f"{{'descr': {descr!r}, 'fortran_order': False, 'shape': ({n},), }}"
+
+    longest = len(text("9" * _ROWS_WIDTH)) + 1
+    version, prefix = ((1, 0), 10) if longest + 10 + 64 < 65536 else ((2, 0), 12)
+    total = -(-(prefix + longest) // 64) * 64  # aligned to 64 bytes, as NumPy writes it
+    body = text(str(rows)).ljust(total - prefix - 1) + "\n"
+    size = len(body).to_bytes(2 if version == (1, 0) else 4, "little")
+    return NPY_MAGIC + bytes(version) + size + body.encode("latin1")
+
+
+def read_npy_table(path: str | Path) -> np.ndarray:
+    """The records of a recorded .npy file: every whole record on disk (NpyFormatError if
+    it is not one)."""
+    path = Path(path)
+    with path.open("rb") as f:
+        start = f.read(8)
+        if len(start) < 8 or start[:6] != NPY_MAGIC or start[6] not in (1, 2):
+            raise NpyFormatError(f"{path}: not a .npy file")
+        width = 2 if start[6] == 1 else 4
+        size = int.from_bytes(f.read(width), "little")
+        text = f.read(size).decode("latin1")
+        try:
+            meta = ast.literal_eval(text)
+            dtype = np.dtype(np.lib.format.descr_to_dtype(meta["descr"]))
+        except (ValueError, SyntaxError, KeyError, TypeError) as e:
+            raise NpyFormatError(f"{path}: bad header: {e}") from None
+        names = dtype.names or ()
+        if not names or names[0] != TIME_FIELD or meta.get("fortran_order"):
+            raise NpyFormatError(f"{path}: not a recording (first field must be {TIME_FIELD!r})")
+        whole = (os.fstat(f.fileno()).st_size - (8 + width + size)) // dtype.itemsize
+        return np.fromfile(f, dtype=dtype, count=whole)
+
+
+def read_npy(path: str | Path) -> Recording:
+    """A recording from a .npy results file (the same Recording its CSV would give)."""
+    table = read_npy_table(path)
+    names = (table.dtype.names or ())[1:]
+    signals = {name: table[name].astype(np.float64) for name in names}
+    return Recording(table[TIME_FIELD] / 1e9, signals)
+
+
+def read_recording(path: str | Path) -> Recording:
+    """A recorded time series in either format, by its suffix (.npy, else CSV)."""
+    return read_npy(path) if Path(path).suffix == ".npy" else read_csv(path)

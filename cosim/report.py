@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from cosim.errors import AnalysisError, Problem, ScenarioError
 from cosim.metrics import MetricSpec, check_metric, compute_metrics
 from cosim.plots import PlotSpec, build_figure, check_plot, save_figure
-from cosim.recording import Recording, read_csv
+from cosim.recording import Recording, read_recording
 from cosim.results_folder import child
 from cosim.tables import metrics_markdown
 from cosim.time import to_s
@@ -111,7 +111,7 @@ class AnalysisPlan:
         if not self.metrics and not self.plots:
             return
         try:
-            rec = read_csv(csv)
+            rec = read_recording(csv)
             result.metrics = write_report(folder, rec, self.metrics, self.plots, self.title)
         except Exception as e:
             manifest["analysis"] = {"status": "failed", "error": f"{type(e).__name__}: {e}"}
@@ -122,7 +122,7 @@ class AnalysisPlan:
     def run_partial(self, csv: Path, folder: Path) -> None:
         """After a failure: what the recorded part can show; never raises."""
         try:
-            rec = read_csv(csv)
+            rec = read_recording(csv)
             end_s = float(rec.time[-1]) if len(rec) else 0.0
             metrics = [m for m in self.metrics if m.start < end_s]
             plots = [p for p in self.plots if p.start < end_s]

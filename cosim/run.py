@@ -1,7 +1,8 @@
 """Run a planned scenario and write its results folder.
 
 results/<name>/
-    timeseries.csv   recorded outputs, written incrementally (readable after a crash)
+    timeseries.csv   recorded outputs, written in blocks (readable after a crash); or
+    timeseries.npy   the same as NumPy records (`record: {format: npy}`, cosim.recording)
     manifest.json    resolved scenario, FMU hashes, seeds, versions, times, RTF, final status
     metrics.json/md  MAE/RMSE/RMS per component over the stated windows
     *.png            the scenario's plots
@@ -32,7 +33,7 @@ from typing import TYPE_CHECKING
 from cosim.errors import CosimError, LinkError, RunStopped
 from cosim.execution import Execution
 from cosim.observers.progress import Progress
-from cosim.observers.recorder import CsvRecorder
+from cosim.observers.recorder import Recorder, make_recorder
 from cosim.results_folder import ResultsFolder, write_json
 from cosim.scenario.apply import Plan
 from cosim.time import to_s
@@ -47,7 +48,7 @@ FINAL_STATES = ("completed", "failed", "interrupted", "terminated", "peer_lost",
 @dataclass
 class RunResult:
     folder: Path
-    csv: Path
+    csv: Path  # the recorded time series (timeseries.csv or timeseries.npy)
     wall_s: float  # simulation only (initialisation excluded)
     sim_s: float
     setup_s: float = 0.0  # setup and start of the units, FMU builds included
@@ -114,13 +115,15 @@ def run_plan(
     stop_ns: int | None = None,
     realtime: float | None = None,
     note: Callable[[str], None] = _stderr,
+    fmt: str | None = None,
 ) -> RunResult:
     """Run `plan` into `folder` (fresh, swapped in at the end; the one it replaces is kept as
     `<folder>.prev`). On a failure the CSV and the manifest stay and the error is raised;
     a stop from outside raises RunStopped after the final state is written.
 
     `realtime` paces the run to the wall clock at that factor (1.0 = real time) and records
-    overrun statistics in the manifest; the numbers are the same as without pacing."""
+    overrun statistics in the manifest; the numbers are the same as without pacing. `fmt`
+    ('csv', 'npy') overrides the scenario's `record.format`."""
     s = plan.scenario
     stop = stop_ns if stop_ns is not None else s.time.stop
     analysis = preflight(plan, stop)  # what validate checks, before anything is written
@@ -136,8 +139,8 @@ def run_plan(
     for line in analysis.skipped:
         note(f"note: {line}")
     rf = ResultsFolder(folder, note)
-    csv = rf.path / "timeseries.csv"
-    recorder = CsvRecorder(csv, plan.record, plan.record_period_ns)
+    recorder = make_recorder(fmt or s.record.format, rf.path, plan.record, plan.record_period_ns)
+    csv = recorder.path
     execution = Execution(plan.system, s.time.start, stop, [recorder, *observers])
     with rf:
         manifest = _manifest(plan, stop)
@@ -188,7 +191,7 @@ def _events(plan: Plan) -> dict:
     return out
 
 
-def _timings(result: RunResult, execution: Execution, recorder: CsvRecorder, t0: float) -> dict:
+def _timings(result: RunResult, execution: Execution, recorder: Recorder, t0: float) -> dict:
     return {
         "wall_time_s": time.perf_counter() - t0,
         "setup_time_s": result.setup_s,

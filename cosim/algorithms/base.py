@@ -20,6 +20,7 @@ one; the Execution and the scheduler never know the difference.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -55,6 +56,10 @@ class Algorithm(ABC):
     @abstractmethod
     def value(self, unit: str, port: str, t_ns: int) -> np.ndarray:
         """The value of `unit.port` valid at instant t (the one read rule)."""
+
+    def reader(self, unit: str, port: str) -> Callable[[int], np.ndarray]:
+        """`value(unit, port, t)` as a function of t, looked up once (observers' hot path)."""
+        return lambda t_ns: self.value(unit, port, t_ns)
 
     @abstractmethod
     def end(self) -> None:

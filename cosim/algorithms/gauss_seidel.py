@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -198,6 +199,9 @@ class GaussSeidel(Algorithm):
 
     def value(self, unit: str, port: str, t_ns: int) -> np.ndarray:
         return self._slots[unit].read(port, t_ns, False)
+
+    def reader(self, unit: str, port: str) -> Callable[[int], np.ndarray]:
+        return partial(self._slots[unit].read, port, delayed=False)
 
     def step_counts(self) -> dict[str, int]:
         return {n: s.steps for n, s in self._slots.items()}

@@ -80,7 +80,8 @@ def run_partition(
         link.open()
         waited = link.handshake(digest(plan, stop), to_s(z.wait))
         try:
-            run_plan(pplan, out, progress=progress, stop_ns=stop_ns, realtime=realtime)
+            # CSV whatever the scenario says: the merge lines up the partitions' text rows
+            run_plan(pplan, out, progress, stop_ns, realtime, fmt="csv")
         except BaseException as e:  # noqa: BLE001 - recorded below, re-raised by the caller
             error = e
         link.finish(exchange.now_ns or stop, error is not None, to_s(z.wait))

@@ -94,6 +94,7 @@ class ConnectionConfig:
 class RecordConfig:
     period: Duration | None = None  # recording period; default time.step
     signals: list[str] | None = None  # "unit.port" outputs; default every output of every unit
+    format: Literal["csv", "npy"] = "csv"  # timeseries.csv, or timeseries.npy (binary, typed)
 
 
 @dataclass

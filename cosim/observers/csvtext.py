@@ -1,0 +1,184 @@
+"""The text of CSV rows from typed column blocks, byte for byte what Python's repr() writes.
+
+A recorded row is `time,<values>`: time as exact decimal seconds of integer nanoseconds, a
+float as its shortest round-trip repr, an integer as its decimal digits, a bool as 0 or 1.
+Python's float repr costs about a microsecond a value, the largest part of a 1 kHz run with
+forty recorded columns, so a block of rows is formatted by a small C kernel (csvfmt.c, built
+with the system C compiler on first use and kept in a cache folder). The kernel proves every
+float it writes and hands the rare value it cannot decide alone back to repr() (see the C
+file): the output is the same bytes with or without it. Without a C compiler the pure
+Python path below writes the same bytes, slower.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from cosim.time import NS_PER_S
+
+SLOT = 32  # bytes per formatted value (the longest repr of a float64 is 24)
+KINDS = {"float": 0, "int": 1, "uint": 2, "bool": 3, "time": 4}
+SOURCE = Path(__file__).with_name("csvfmt.c")
+
+
+def kind_of(dtype: str) -> str:
+    """The column kind of a port dtype ('float64' -> 'float'); ValueError for other types."""
+    d = np.dtype(dtype)
+    if d.kind == "b":
+        return "bool"
+    if d.kind == "f":
+        return "float"
+    if d.kind == "i":
+        return "int"
+    if d.kind == "u":
+        return "uint"
+    raise ValueError(f"dtype {dtype!r} cannot be recorded (numbers and bools only)")
+
+
+# the element type each kind is buffered in (exact for every port dtype of that kind)
+STORAGE = {
+    "float": np.float64,
+    "int": np.int64,
+    "uint": np.uint64,
+    "bool": np.bool_,
+    "time": np.int64,
+}
+
+
+def format_time(t_ns: int) -> str:
+    """Exact decimal seconds from integer nanoseconds ('0.034483', '2')."""
+    sign = "-" if t_ns < 0 else ""
+    whole, frac = divmod(abs(t_ns), NS_PER_S)
+    text = f"{whole}.{frac:09d}".rstrip("0").rstrip(".")
+    return sign + text
+
+
+def _python_texts(kind: str, column: np.ndarray) -> list[str]:
+    values = column.tolist()
+    if kind == "float":
+        return list(map(float.__repr__, values))
+    if kind == "bool":
+        return ["1" if v else "0" for v in values]
+    if kind == "time":
+        return list(map(format_time, values))
+    return list(map(int.__repr__, values))
+
+
+Column = tuple[str, np.ndarray]  # (kind, (rows, width) block of STORAGE[kind])
+
+
+def format_rows_python(columns: Sequence[Column]) -> bytes:
+    """The reference: CSV lines of the blocks side by side, formatted by Python alone."""
+    texts: list[list[str]] = []
+    for kind, block in columns:
+        for k in range(block.shape[1]):
+            texts.append(_python_texts(kind, block[:, k]))
+    if not texts or not texts[0]:
+        return b""
+    return ("\n".join(map(",".join, zip(*texts, strict=True))) + "\n").encode("ascii")
+
+
+class RowFormatter:
+    """Formats up to `rows` rows of `columns` layout at a time; native kernel if available."""
+
+    def __init__(self, rows: int, ncols: int, native: bool | None = None):
+        self.ncols = ncols
+        self.lib = load_kernel() if native is not False else None
+        if native and self.lib is None:
+            raise RuntimeError("the C row formatter could not be built (no C compiler?)")
+        self._slots = np.empty((rows, max(ncols, 1), SLOT), dtype=np.uint8)
+        self._lens = np.empty((rows, max(ncols, 1)), dtype=np.uint8)
+        self._out = np.empty(rows * (ncols * (SLOT + 1) + 1) + SLOT, dtype=np.uint8)
+
+    def format(self, columns: Sequence[Column], n: int) -> bytes:
+        """The lines of the first n rows of the blocks."""
+        if self.lib is None or n == 0:
+            return format_rows_python([(k, b[:n]) for k, b in columns])
+        lib, slots, lens = self.lib, self._slots, self._lens
+        col = 0
+        for kind, block in columns:
+            width = block.shape[1]
+            if width:
+                lib.format_block(
+                    KINDS[kind], block.ctypes.data, block.strides[0], n, width,
+                    slots.ctypes.data, lens.ctypes.data, self.ncols, col,
+                )  # fmt: skip
+            if kind == "float":
+                self._fill_undecided(block, n, col, width)
+            col += width
+        out = self._out
+        size = lib.join_rows(n, self.ncols, slots.ctypes.data, lens.ctypes.data, out.ctypes.data)
+        return out[:size].tobytes()
+
+    def _fill_undecided(self, block: np.ndarray, n: int, col: int, width: int) -> None:
+        """repr() for the floats the kernel left to Python (length 0)."""
+        for i, k in zip(*np.nonzero(self._lens[:n, col : col + width] == 0), strict=True):
+            text = repr(float(block[i, k])).encode("ascii")
+            self._slots[i, col + k, : len(text)] = np.frombuffer(text, dtype=np.uint8)
+            self._lens[i, col + k] = len(text)
+
+
+_KERNEL: list = []  # [ctypes.CDLL | None] once tried
+
+
+def load_kernel() -> ctypes.CDLL | None:
+    """The compiled csvfmt.c (built once per source version into the cache), or None."""
+    if _KERNEL:
+        return _KERNEL[0]
+    lib = None
+    try:
+        lib = _load(_build())
+    except (OSError, subprocess.SubprocessError):
+        lib = None
+    _KERNEL.append(lib)
+    return lib
+
+
+def cache_dir() -> Path:
+    """`$AFP_COSIM_NATIVE_CACHE`, else `afp-cosim/` in the user's cache folder."""
+    env = os.environ.get("AFP_COSIM_NATIVE_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "afp-cosim"
+
+
+def _build() -> Path:
+    source = SOURCE.read_bytes()
+    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise OSError("no C compiler")
+    flags = ["-O2", "-shared", "-fPIC", "-std=c11"]
+    key = hashlib.sha256(source + " ".join([cc, *flags]).encode()).hexdigest()[:16]
+    target = cache_dir() / f"csvfmt-{key}.so"
+    if target.is_file():
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        built = Path(tmp) / target.name
+        subprocess.run(
+            [cc, *flags, "-o", str(built), str(SOURCE), "-lm"],
+            check=True, capture_output=True, timeout=120,
+        )  # fmt: skip
+        os.replace(built, target)  # atomic: a concurrent build leaves one whole file
+    return target
+
+
+def _load(path: Path) -> ctypes.CDLL:
+    lib = ctypes.CDLL(str(path))
+    c_long, ptr = ctypes.c_long, ctypes.c_void_p
+    # kind, base, row stride, rows, width, slots, lens, ncols, col
+    lib.format_block.argtypes = [ctypes.c_int, ptr, *[c_long] * 3, ptr, ptr, c_long, c_long]
+    lib.format_block.restype = None
+    lib.join_rows.argtypes = [c_long, c_long, ptr, ptr, ptr]
+    lib.join_rows.restype = c_long
+    return lib
