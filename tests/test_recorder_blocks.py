@@ -250,3 +250,26 @@ def test_a_file_that_is_not_a_recording_is_refused(tmp_path):
     bad.write_bytes(b"time,a\n0,1\n")
     with pytest.raises(NpyFormatError, match="not a .npy file"):
         read_recording(bad)
+
+
+class Texts(Typed):
+    """Typed's outputs plus a text port (an FMI String output)."""
+
+    def describe(self):
+        base = super().describe()
+        return UnitDescription(outputs=(*base.outputs, Port("label", 1, dtype="str")))
+
+
+def test_text_ports_are_left_out_of_the_default_record_and_refused_when_asked():
+    from cosim.scenario.apply import _record_signals
+    from cosim.scenario.schema import RecordConfig, Scenario
+    from cosim.scenario.strict import Problems
+
+    system = SystemStructure()
+    system.add(Texts("x"), MS)
+    problems = Problems("s.yaml")
+    chosen = _record_signals(Scenario(), system, problems)
+    assert chosen == [("x", "y"), ("x", "i"), ("x", "u"), ("x", "b")] and not problems
+    asked = Scenario(record=RecordConfig(signals=["x.y", "x.label"]))
+    assert _record_signals(asked, system, problems) == [("x", "y")]
+    assert [p.path for p in problems] == ["record.signals[1]"] and "str values" in str(problems[0])

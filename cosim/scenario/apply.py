@@ -193,14 +193,27 @@ def _connect(system: SystemStructure, item, where: str, problems: Problems) -> N
         system.connections.append(conn)
 
 
+def _recordable(system: SystemStructure, ref: tuple[str, str]) -> bool:
+    """Numbers and bools are recorded; text and bytes ports (FMI String, Binary) are not."""
+    dtype = system.units[ref[0]].description.output(ref[1]).dtype
+    return np.dtype(dtype).kind in "biuf" if dtype not in ("str", "bytes") else False
+
+
 def _record_signals(s: Scenario, system: SystemStructure, problems: Problems) -> list:
     if s.record.signals is None:
-        chosen = [(u, p.name) for u, e in system.units.items() for p in e.description.outputs]
+        every = [(u, p.name) for u, e in system.units.items() for p in e.description.outputs]
+        chosen = [ref for ref in every if _recordable(system, ref)]
     else:
         chosen = []
         for i, text in enumerate(s.record.signals):
             ref = _signal(system, text, f"record.signals[{i}]", problems)
-            if ref and ref not in chosen:
+            if ref and not _recordable(system, ref):
+                dtype = system.units[ref[0]].description.output(ref[1]).dtype
+                problems.add(
+                    f"record.signals[{i}]",
+                    f"{text} carries {dtype} values; the recorder writes numbers and bools only",
+                )
+            elif ref and ref not in chosen:
                 chosen.append(ref)
     needed: list[tuple[str, str]] = []
     for name, m in s.metrics.items():
