@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -57,7 +58,7 @@ def build(model: str, fmi: int) -> Path:
     spec = MODELS[model]
     if fmi not in spec.fmi:
         raise ValueError(f"{model} has no FMI {fmi} variant")
-    sources = [SRC / "model.h", SRC / f"fmi{fmi}_glue.c", SRC / f"{model}.c"]
+    sources = [SRC / "model.h", SRC / "glue.h", SRC / f"fmi{fmi}_glue.c", SRC / f"{model}.c"]
     h = hashlib.sha256(str(spec).encode() + CC.encode() + " ".join(CFLAGS).encode())
     for p in sources:
         h.update(p.read_bytes())
@@ -98,12 +99,15 @@ def _build_into(spec: Model, fmi: int, xml: str, token: str, target: Path) -> No
             zf.write(lib, lib.relative_to(work / "fmu").as_posix())
             for name, text in spec.resources.items():
                 zf.writestr(f"resources/{name}", text)
-            for p in (SRC / "model.h", SRC / f"fmi{fmi}_glue.c", SRC / f"{spec.name}.c"):
+            for p in (
+                SRC / "model.h",
+                SRC / "glue.h",
+                SRC / f"fmi{fmi}_glue.c",
+                SRC / f"{spec.name}.c",
+            ):
                 zf.write(p, f"sources/{p.name}")
         cache.commit(entry, target)
     finally:
-        import shutil
-
         shutil.rmtree(work, ignore_errors=True)
 
 
@@ -340,3 +344,11 @@ def _var3(v: Var, vr: int, vrs: dict[str, int], spec: Model) -> str:
     if children:
         return f"<{v.type}{_attrs(**attrs)}>{children}</{v.type}>"
     return f"<{v.type}{_attrs(**attrs)}/>"
+
+
+if __name__ == "__main__":  # python tests/thirdparty_build.py bouncing 2 out/
+    import sys
+
+    name, fmi, out = sys.argv[1], int(sys.argv[2]), Path(sys.argv[3])
+    out.mkdir(parents=True, exist_ok=True)
+    print(shutil.copy(build(name, fmi), out / file_name(name, fmi)))
