@@ -16,6 +16,9 @@ Ports, for every target T of `targets`:
              T_rel[6], T_rel_valid[1]   only when `base_target` is tracked and T is not it:
                           T's pose in the base target's frame, ^bT = (^sT_b)^-1 ^sT_T
     parameters seed[1] (of the numpy Generator), pixel_noise[1] (px, standard deviation)
+A target in `mounts` takes its `T_true` in the frame of that mount, given as its world pose:
+a robot whose plant reports poses in its own base frame, placed in the cell (the cooperative
+layup puts the parallel robot's base at a pose in the serial robot's frame, the world).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from afp_cell.poses import transform_to_pose
+from afp_cell.poses import pose_to_transform, transform_to_pose
 from cosim.kind import UnitKind, UnitRequest, option
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.ctrack import CTrackSensor, Frame, SensorPlacement, WorkingVolume
@@ -80,6 +83,7 @@ class PhotogrammetryUnit(Unit):
         report_frame: str = "sensor",
         base_target: str | None = "base",
         seed: int = 0,
+        mounts: Mapping[str, Sequence[float]] | None = None,
     ):
         super().__init__(name)
         if report_frame not in REPORT_FRAMES:
@@ -99,6 +103,10 @@ class PhotogrammetryUnit(Unit):
         self.base = base_target if base_target in self.target_names else None
         self.others = [t for t in self.target_names if t != self.base] if self.base else []
         self.default_seed = int(seed)
+        unmounted = set(mounts or {}) - set(targets)
+        if unmounted:
+            raise ValueError(f"mounts given for untracked target(s) {sorted(unmounted)}")
+        self.mounts = {t: _mount(t, p) for t, p in (mounts or {}).items()}
         self._inputs: dict[str, np.ndarray] = {}
         self._outputs: dict[str, np.ndarray] = {}
 
@@ -161,6 +169,8 @@ class PhotogrammetryUnit(Unit):
 
     def _measure(self) -> None:
         true = {t: self._inputs[f"{t}_true"] for t in self.target_names}
+        for t, mount in self.mounts.items():
+            true[t] = transform_to_pose(mount @ pose_to_transform(true[t]))
         hidden = {t: self._inputs[f"{t}_hidden"] for t in self.target_names}
         frames = self.sensor.measure(true, self.rng, self.pixel_noise, hidden)
         out = self._outputs
@@ -184,6 +194,13 @@ class PhotogrammetryUnit(Unit):
         return transform_to_pose(sensor_from_body)
 
 
+def _mount(target: str, pose: Sequence[float]) -> np.ndarray:
+    p = np.asarray(pose, float)
+    if p.shape != (6,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"mounts.{target}: expected a pose of 6 finite numbers, got {list(pose)}")
+    return pose_to_transform(p)
+
+
 def _relative(base: Frame, body: Frame) -> np.ndarray:
     assert base.transform is not None and body.transform is not None
     return transform_to_pose(np.linalg.solve(base.transform, body.transform))
@@ -205,6 +222,9 @@ class PhotogrammetryOptions:
     report_frame: Literal["sensor", "world"] = option("sensor", "frame of the reported poses")
     base_target: str | None = option("base", "target the *_rel outputs are relative to")
     seed: int = option(0, "noise seed when no `seed` parameter is derived")
+    mounts: dict[str, list[float]] | None = option(
+        None, "target -> world pose of the frame its T_true input is given in (a placed base)"
+    )
 
 
 def _build_unit(req: UnitRequest) -> PhotogrammetryUnit:
@@ -219,6 +239,7 @@ def _build_unit(req: UnitRequest) -> PhotogrammetryUnit:
         o.report_frame,
         o.base_target,
         o.seed,
+        o.mounts,
     )
 
 

@@ -17,7 +17,8 @@ across the link, so an event needs no machinery of its own and no wall clock.
 
 Conditions are a small expression language parsed with Python's `ast` (nothing is eval'ed):
 signals `unit.port`, components `unit.port[i]` and slices `[i:j]` (0-based, as Python),
-constants by name, numbers, + - * /, norm() abs() max() min(), comparisons < <= > >= and
+constants by name, numbers, + - * /, norm() abs() max() min() and wrap() (angles into
+[-pi, pi), for differences of Euler angles), comparisons < <= > >= and
 `and` / `or`. A comparison must be between scalars (use norm, max, min or a component).
 """
 
@@ -53,6 +54,7 @@ _FUNCS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "abs": np.abs,
     "max": lambda v: np.array([np.max(v)]),
     "min": lambda v: np.array([np.min(v)]),
+    "wrap": lambda v: np.mod(v + np.pi, 2 * np.pi) - np.pi,  # angles into [-pi, pi)
 }
 _BIN = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.divide}
 _CMP = {ast.Lt: np.less, ast.LtE: np.less_equal, ast.Gt: np.greater, ast.GtE: np.greater_equal}
@@ -139,7 +141,7 @@ def _expr(node, sizes, consts, signals) -> tuple[Expr, int]:
         if fn is None:
             raise ConditionError(f"unknown function {node.func.id!r} (known: {', '.join(_FUNCS)})")
         arg, size = _expr(node.args[0], sizes, consts, signals)
-        return (lambda env: fn(arg(env))), (size if node.func.id == "abs" else 1)
+        return (lambda env: fn(arg(env))), (size if node.func.id in ("abs", "wrap") else 1)
     raise ConditionError(f"{ast.unparse(node)!r} is not allowed in a condition")
 
 

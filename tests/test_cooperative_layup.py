@@ -1,0 +1,117 @@
+"""The cooperative layup (scenarios/cooperative_layup.yaml) measured from the two plants.
+
+A shortened variant (faster approach, branch 1 in 1 s, pivot in 0.5 s; the branch-2 plan
+unchanged) runs once in one process to the end of the branch-2 motion, and once split over
+Zenoh up to just after the trigger::
+
+    computer1: lead, serial_ctrl, serial, camera, akf_serial, akf_platform, trigger
+         trigger.raised ----------------------------> follow.start (computer2)
+         akf_platform.pose/rate --------------------> ctrl (computer2)
+    computer2: follow, ctrl, transformer, parallel
+         parallel.pose -----------------------------> camera.platform_true (computer1)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from link_testlib import ROOT, free_port, on_port, run_split
+
+from afp_cell.rss_geometry import CRANK_LIMIT
+from cosim.cli import main
+from cosim.recording import read_csv
+from planning.cell_check import roller_contact, stand_off_error
+from planning.cooperative import CELL_BASE
+from planning.limits import JointLimits
+
+SCENARIO = ROOT / "scenarios" / "cooperative_layup.yaml"
+FAST = {"approach_lambda": 0.9, "branch1_time": 1.0, "pivot_time": 0.5}
+P29 = 34_483_000  # ns
+
+
+def short(tmp, port: int, stop: str):
+    units = {u: {"options": FAST} for u in ("lead", "follow", "target")}
+    return on_port(tmp, SCENARIO, port, units=units, time={"stop": stop})
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("layup")
+    scenario = short(tmp, free_port(), "7.6 s")
+    out = tmp / "one"
+    assert main(["run", str(scenario), "-q", "-o", str(out), "--allow-path", str(SCENARIO.parent)]) == 0
+    return read_csv(out / "timeseries.csv")
+
+
+def trigger_index(rec) -> int:
+    raised = rec.signal("trigger.raised")[:, 0]
+    assert set(np.unique(raised)) == {0.0, 1.0}
+    k = int(np.argmax(raised > 0.5))
+    assert np.all(raised[k:] == 1.0), "the trigger is latched: it fires once"
+    return k
+
+
+def test_trigger_fires_once_at_the_first_29hz_sample_satisfying_the_condition(run):
+    t = run.time
+    at = run.signal("trigger.at")[:, 0]
+    k = trigger_index(run)
+    t_trig = at[k]
+    assert len(np.unique(at[k:])) == 1 and round(t_trig * 1e9) % P29 == 0
+    ea, e_at = run.signal("akf_serial.pose"), run.signal("target.E_at")
+    # the filter's value at each 29 Hz instant: the first row at or after it (held in between)
+    instants = np.arange(0, round(t_trig * 1e9) + 1, P29) / 1e9
+    rows = np.searchsorted(t, instants - 1e-12)
+
+    def holds(i):
+        d_ang = np.mod(ea[i, 3:] - e_at[i, 3:] + np.pi, 2 * np.pi) - np.pi
+        return np.linalg.norm(ea[i, :3] - e_at[i, :3]) <= 2e-4 and np.abs(d_ang).max() <= 2e-3
+
+    verdicts = [holds(i) for i in rows]
+    assert verdicts[-1] and not any(verdicts[:-1])
+
+
+def test_parallel_robot_does_not_move_before_the_trigger(run):
+    k = trigger_index(run)
+    pose = run.signal("parallel.pose")
+    before = np.abs(pose[:k] - pose[0])
+    # the PBVS loop holds the platform against the measurement noise: micrometres, not the
+    # follower's 74 mm; the reference itself is constant until the trigger
+    assert before[:, :3].max() < 5e-5 and before[:, 3:].max() < 5e-4
+    assert np.all(run.signal("follow.y")[:k] == run.signal("follow.y")[0])
+    assert np.abs(pose[-1, :3] - pose[0, :3]).max() > 0.05  # ... and moves after it
+
+
+def test_no_joint_actuator_or_torque_limit_is_crossed(run):
+    lim = JointLimits.from_robot()
+    q, qd, tau = run.signal("serial.q"), run.signal("serial.qd"), run.signal("serial_ctrl.tau")
+    assert np.all(q >= lim.array("q_min")) and np.all(q <= lim.array("q_max"))
+    assert np.all(np.abs(qd) <= lim.array("qd_max"))
+    assert np.all(np.abs(tau) <= lim.array("tau_max"))
+    assert np.degrees(np.abs(q[:, 4]).max()) < 120.0  # joint 5 clear of the thesis' limit
+    assert np.abs(run.signal("parallel.theta")).max() < CRANK_LIMIT
+
+
+def test_roller_normal_and_stand_off_measured_from_the_plants(run):
+    k = trigger_index(run)
+    c = roller_contact(
+        run.signal("serial.roller_pose"), run.signal("parallel.mandrel_pose"), CELL_BASE
+    )
+    err = stand_off_error(c)
+    # on branch 1 and the pivot (the roller on the path, the parallel robot still): the bands
+    on_path = (run.time > run.time[k] - 1.4) & (run.time < run.time[k])
+    assert np.abs(err[on_path]).max() < 5e-4 and np.degrees(c.max_tilt(on_path)) < 1.0
+    # on branch 2 the 29 Hz PBVS loop lags the follower: millimetres (README); a guard only
+    after = run.time >= run.time[k]
+    assert np.abs(err[after]).max() < 0.01 and np.degrees(c.max_tilt(after)) < 10.0
+
+
+def test_split_over_zenoh_is_byte_identical_through_the_trigger(tmp_path):
+    scenario = short(tmp_path, free_port(), "3.5 s")
+    allow = ["--allow-path", str(SCENARIO.parent)]
+    assert main(["run", str(scenario), "-q", "-o", str(tmp_path / "one"), *allow]) == 0
+    codes, outs = run_split(scenario, tmp_path / "split", ["computer1", "computer2"])
+    assert codes == [0, 0], outs
+    one = (tmp_path / "one" / "timeseries.csv").read_bytes()
+    assert (tmp_path / "split" / "timeseries.csv").read_bytes() == one
+    rec = read_csv(tmp_path / "one" / "timeseries.csv")
+    assert rec.signal("trigger.raised")[-1, 0] == 1.0  # the trigger crossed to computer2
