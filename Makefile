@@ -1,5 +1,5 @@
 # Two commands do everything on a fresh machine (Python 3.11 + gcc):
-#   make demo   set up, then run the main scenario end to end (results/serial_smc/)
+#   make demo   set up, then run the main scenario end to end (results/cooperative_layup/)
 #   make test   set up, then lint, check the package layers, type-check and run the tests
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
@@ -16,7 +16,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: setup
-	$(BIN)/cosim run scenarios/serial_smc.yaml
+	$(BIN)/cosim run scenarios/cooperative_layup.yaml
 
 test: setup
 	$(BIN)/ruff check afp_cell cosim controllers plant_exudyn fmus planning tests bench

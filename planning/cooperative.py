@@ -114,9 +114,7 @@ def lead_in_frames(layout: CellLayout, t: np.ndarray, start: float, t_path: floa
     turn = _quintic((t - t_path) / t_pivot)
     # the pivot: from branch 1's roller frame at the junction to branch 2's at A, about z
     end1 = path_frame(trunk, length)
-    angle = np.arctan2(
-        np.cross(end1[:3, 0], at_a[:3, 0]) @ end1[:3, 2], end1[:3, 0] @ at_a[:3, 0]
-    )
+    angle = np.arctan2(np.cross(end1[:3, 0], at_a[:3, 0]) @ end1[:3, 2], end1[:3, 0] @ at_a[:3, 0])
     for k in np.nonzero(turn > 0.0)[0]:
         frames[k] = t_m @ _rotation_z(end1, angle * turn[k])
     return frames

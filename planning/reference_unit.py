@@ -137,4 +137,6 @@ def _build(req: UnitRequest) -> Unit:
     return LayupReference(req.name, o.robot, o.plan, tuple(o.parallel_base), tuple(o.home), timing)
 
 
-KIND = UnitKind("planned references of the cooperative layup (planning)", LayupReferenceOptions, _build)
+KIND = UnitKind(
+    "planned references of the cooperative layup (planning)", LayupReferenceOptions, _build
+)
