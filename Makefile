@@ -17,6 +17,7 @@ $(VENV)/.installed: pyproject.toml
 
 demo: setup
 	$(BIN)/cosim run scenarios/cooperative_layup.yaml
+	$(BIN)/cosim plan cell results/cooperative_layup --gif
 
 test: setup
 	$(BIN)/ruff check afp_cell cosim controllers plant_exudyn fmus planning tests bench

@@ -23,6 +23,7 @@ EXAMPLES = """examples:
   cosim plan joint --q0 0 0 0 0 0 0 --qf=pi/6,pi/6,-pi/3,-pi/6,pi/4,pi/6 --min-time
   cosim plan paths --branches 1 2 --curves 3 --delta 0.005 -o results/paths
   cosim plan layup --test 1 -o results/layup1
+  cosim plan cell results/cooperative_layup --gif
 """
 
 _OPS = {
@@ -116,6 +117,9 @@ def add_parser(subparsers) -> None:
     from planning.layup_cli import add_layup_parser
 
     add_layup_parser(what)
+    from planning.cell_cli import add_cell_parser
+
+    add_cell_parser(what)
 
 
 def run(args: argparse.Namespace) -> int:

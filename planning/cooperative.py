@@ -31,18 +31,22 @@ from planning.leader_follower import CellLayout, leader_follower, path_frame
 from planning.limits import JointLimits
 from planning.serial_kinematics import roller_kinematics
 
-#: the parallel robot's base in the serial robot's base frame (an ESTIMATE, see CellLayout):
-#: on it a Cartesian path along branch 2 drives joint 5 through 119 deg (planning.baseline)
-CELL_BASE = (0.6, -0.4, 0.4, np.pi, 0.0, 0.0)
+#: the parallel robot's base in the serial robot's base frame (an ESTIMATE, see CellLayout): on
+#: it a Cartesian path along branch 2 drives joint 5 through 119 deg (planning.baseline), so the
+#: robots must cooperate; 5 cm lower than `cosim plan layup`'s layout, where the 12 deg turn that
+#: layout needs takes the cranks to 0.74 rad and the holding torques to 324 N m (near-singular)
+CELL_BASE = (0.6, -0.4, 0.35, np.pi, 0.0, 0.0)
+#: the mandrel's turn about B (Test 1) and the offset turn of the baseline (Test 2): joint 5 peaks
+#: at 117.5 deg (Test 1) and 119.4 deg (Test 2), cranks within 0.29 / 0.21 rad
+END_TURN = np.radians(8.0)
 #: the serial robot's joints at the start of the cooperative run (deg; a chosen home near the
 #: trunk's path start, from which a joint plan brings the roller there)
 HOME_DEG = (-50.0, 10.0, -40.0, 140.0, 100.0, -15.0)
-END_TURN = np.radians(12.0)  # Test 1's mandrel turn about B (keeps joint 5 below 120 deg)
 
 
 @dataclass(frozen=True)
 class Sampled:
-    """A vector signal on the grid t_k = k dt (k = 0..n-1); held at the ends."""
+    """A vector signal on the grid t_k = k dt (k = 0..n-1); held, at rest, outside it."""
 
     dt: float
     y: np.ndarray  # (n, m)
@@ -56,9 +60,10 @@ class Sampled:
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(y, y_dot, y_ddot) at time t (see the module docstring)."""
         n = len(self.y)
-        if t <= 0.0:
-            return self.y[0].copy(), self.y_dot[0].copy(), self.y_ddot[0].copy()
-        if t >= self.duration:
+        if t < 0.0 or t > self.duration:  # held: at rest (the baseline ends at full speed)
+            y = self.y[0] if t < 0.0 else self.y[-1]
+            return y.copy(), np.zeros_like(y), np.zeros_like(y)
+        if t == self.duration:
             return self.y[-1].copy(), self.y_dot[-1].copy(), self.y_ddot[-1].copy()
         x = t / self.dt
         k = min(int(x), n - 2)
@@ -176,20 +181,22 @@ def references(
     parallel_base: tuple[float, ...] = CELL_BASE,
     home: tuple[float, ...] = tuple(np.radians(HOME_DEG)),
     timing: tuple[float, float, float] = (0.3, 4.0, 1.5),
+    end_turn: float = END_TURN,
     dt: float = 0.005,
 ) -> tuple[RobotReferences, RobotReferences]:
     """(lead-in, branch 2) of `plan`: 'leader_follower' (Test 1, eqs. 4.21-4.24) or
     'baseline' (Test 2, [14]). The lead-in ends where the branch-2 motion starts; `timing` is
-    (lambda of the approach, s along branch 1, s of the pivot). Deterministic."""
+    (lambda of the approach, s along branch 1, s of the pivot); `end_turn` the leader-follower
+    plan's mandrel turn about B (rad). Deterministic."""
     layout = CellLayout(parallel_base=parallel_base)
     limits = JointLimits.from_robot()
     if plan == "baseline":
-        b = baseline(layout, dt=dt)
+        b = baseline(layout, offset=end_turn, dt=dt)
         main = _references(dt, b.q, b.platform, b.t[-1])
     elif plan == "leader_follower":
-        probe = leader_follower(layout, 0.08, waypoints=2, end_turn=END_TURN)
+        probe = leader_follower(layout, 0.08, waypoints=2, end_turn=end_turn)
         n = int(np.ceil(probe.plan.t_f / dt)) + 1
-        lf = leader_follower(layout, 0.08, waypoints=n, end_turn=END_TURN)
+        lf = leader_follower(layout, 0.08, waypoints=n, end_turn=end_turn)
         step = float(lf.t[1] - lf.t[0])  # the plan's waypoints: n on [0, t_f], about dt apart
         s = lf.plan.trajectory.sample(lf.t)
         main = RobotReferences(

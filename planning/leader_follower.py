@@ -76,14 +76,15 @@ def path_frame(path: FiberPath, sigma: float) -> np.ndarray:
     return t
 
 
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues: the rotation by `angle` about the unit `axis`."""
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
 
 
 def _turn(pivot: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     t = np.eye(4)
-    t[:3, :3] = _rotation(axis, angle)
+    t[:3, :3] = rotation_about(axis, angle)
     t[:3, 3] = pivot - t[:3, :3] @ pivot
     return t
 

@@ -51,6 +51,9 @@ class LayupReferenceOptions:
     )
     branch1_time: Annotated[float, Bound(gt=0.0)] = option(4.0, "s along branch 1")
     pivot_time: Annotated[float, Bound(gt=0.0)] = option(1.5, "s of the pivot at A")
+    end_turn: Annotated[float, Bound(ge=0.0, le=30.0)] = option(
+        8.0, "deg: the mandrel's turn about B (Test 1), its offset turn (Test 2)"
+    )
 
 
 def _part(refs: RobotReferences, robot: str) -> tuple[Sampled, Sampled]:
@@ -60,11 +63,14 @@ def _part(refs: RobotReferences, robot: str) -> tuple[Sampled, Sampled]:
 class LayupReference(Unit):
     """Plays the sampled references (module docstring). Feedthrough; no parameters."""
 
-    def __init__(self, name: str, robot: str, plan: str, base, home=None, timing=(0.3, 4.0, 1.5)):
+    def __init__(
+        self, name: str, robot: str, plan: str, base, home=None, timing=(0.3, 4.0, 1.5), turn=8.0
+    ):
         super().__init__(name)
         self.robot, self.plan = robot, plan
         home = tuple(float(v) for v in (home if home is not None else np.radians(HOME_DEG)))
-        pre, main = references(plan, tuple(float(v) for v in base), home, tuple(timing))
+        base = tuple(float(v) for v in base)
+        pre, main = references(plan, base, home, tuple(timing), float(np.radians(turn)))
         self.pre, self.main = _part(pre, robot), _part(main, robot)
         self.e_at = main.flange_at_a
         self.t_f = main.t_f
@@ -134,7 +140,7 @@ def _first(s: Sampled) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _build(req: UnitRequest) -> Unit:
     o = req.options
     timing = (o.approach_lambda, o.branch1_time, o.pivot_time)
-    return LayupReference(req.name, o.robot, o.plan, tuple(o.parallel_base), tuple(o.home), timing)
+    return LayupReference(req.name, o.robot, o.plan, o.parallel_base, o.home, timing, o.end_turn)
 
 
 KIND = UnitKind(

@@ -22,9 +22,8 @@
 # (controllers/task_asmc.py, drnn_parallel's settings). Nominal models are 0.8 x true; the
 # thesis' disturbance acts on the serial robot. The parallel robot's base sits at `base` in the
 # serial robot's frame (an estimate: planning.cooperative.CELL_BASE); the camera sees both.
-# Measured (README): the stand-off holds to +-0.2 mm while the parallel robot stands still; after
-# the trigger the 29 Hz PBVS loop lags the follower motion by millimetres, so the stand-off band
-# of 0.5 mm is NOT reached on branch 2 (the task-space SMC lags more: y RMSE 7.2 vs 4.9 mm).
+# The mandrel turns by 8 deg about B over branch 2 (option end_turn), which keeps joint 5 at
+# <= 117.5 deg; without it the path would take joint 5 past 120 deg. Measured bands: README.
 name: cooperative_layup
 description: cooperative layup over branches 1 and 2, leader-follower, event trigger E_a = E_at
 seed: 12
@@ -36,7 +35,7 @@ units:
     options:
       robot: serial
       plan: leader_follower
-      parallel_base: &base [0.6, -0.4, 0.4, 3.141592653589793, 0.0, 0.0]
+      parallel_base: &base [0.6, -0.4, 0.35, 3.141592653589793, 0.0, 0.0]
       home: &home [-0.8726646259971648, 0.17453292519943295, -0.6981317003064122,   # deg -50, 10, -40,
                    2.443460952792061, 1.7453292519943295, -0.2617993877991494]      # 140, 100, -15
   target:                    # E_at, the flange pose with the roller at A (world), a constant

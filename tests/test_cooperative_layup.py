@@ -35,15 +35,18 @@ def short(tmp, port: int, stop: str):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def result(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("layup")
     scenario = short(tmp, free_port(), "7.6 s")
     out = tmp / "one"
-    assert (
-        main(["run", str(scenario), "-q", "-o", str(out), "--allow-path", str(SCENARIO.parent)])
-        == 0
-    )
-    return read_csv(out / "timeseries.csv")
+    allow = ["--allow-path", str(SCENARIO.parent)]
+    assert main(["run", str(scenario), "-q", "-o", str(out), *allow]) == 0
+    return read_csv(out / "timeseries.csv"), out
+
+
+@pytest.fixture(scope="module")
+def run(result):
+    return result[0]
 
 
 def trigger_index(rec) -> int:
@@ -78,11 +81,11 @@ def test_parallel_robot_does_not_move_before_the_trigger(run):
     pose = run.signal("parallel.pose")
     before = np.abs(pose[:k] - pose[0])
     # the PBVS loop holds the platform against the measurement noise and its own start
-    # transient: up to 0.48 mm and 5.3 mrad measured, against the follower's 74 mm and 0.17 rad
+    # transient: up to 0.48 mm and 5.3 mrad measured, against the follower's 49 mm and 0.11 rad
     # after the trigger; the reference itself is constant until the trigger
     assert before[:, :3].max() < 1e-3 and before[:, 3:].max() < 1e-2
-    assert np.all(run.signal("follow.y")[:k] == run.signal("follow.y")[0])
-    assert np.abs(pose[-1, :3] - pose[0, :3]).max() > 0.05  # ... and moves after it
+    assert np.abs(run.signal("follow.y")[:k] - run.signal("follow.y")[0]).max() < 1e-15
+    assert np.abs(pose[-1, :3] - pose[0, :3]).max() > 0.04  # ... and moves 49 mm after it
 
 
 def test_no_joint_actuator_or_torque_limit_is_crossed(run):
@@ -104,9 +107,10 @@ def test_roller_normal_and_stand_off_measured_from_the_plants(run):
     # on branch 1 and the pivot (the roller on the path, the parallel robot still): the bands
     on_path = (run.time > run.time[k] - 1.4) & (run.time < run.time[k])
     assert np.abs(err[on_path]).max() < 5e-4 and np.degrees(c.max_tilt(on_path)) < 1.0
-    # on branch 2 the 29 Hz PBVS loop lags the follower: millimetres (README); a guard only
+    # on branch 2 the normal holds (0.73 deg measured on the full run) but the stand-off misses
+    # the 0.5 mm target: the 29 Hz PBVS loop lags the follower (-0.25 .. +1.9 mm, README)
     after = run.time >= run.time[k]
-    assert np.abs(err[after]).max() < 0.01 and np.degrees(c.max_tilt(after)) < 10.0
+    assert np.abs(err[after]).max() < 2.5e-3 and np.degrees(c.max_tilt(after)) < 1.0
 
 
 def test_split_over_zenoh_is_byte_identical_through_the_trigger(tmp_path):
@@ -119,3 +123,11 @@ def test_split_over_zenoh_is_byte_identical_through_the_trigger(tmp_path):
     assert (tmp_path / "split" / "timeseries.csv").read_bytes() == one
     rec = read_csv(tmp_path / "one" / "timeseries.csv")
     assert rec.signal("trigger.raised")[-1, 0] == 1.0  # the trigger crossed to computer2
+
+
+def test_cell_pictures_and_bands_from_the_run(result, capsys):
+    folder = result[1]
+    assert main(["plan", "cell", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert (folder / "cell.png").stat().st_size > 10_000
+    assert "before the trigger" in out and "after the trigger" in out and "normal within" in out

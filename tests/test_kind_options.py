@@ -89,6 +89,17 @@ CORPUS = [
         "unknown option",
     ),
     ("{kind: photogrammetry, options: {seed: 1.5}}", "options.seed", "an integer"),
+    (
+        "{kind: photogrammetry, options: {targets: [platform], mounts: {platform: [0, 0]}}}",
+        "options",
+        "mounts.platform: expected a pose of 6 finite numbers",
+    ),
+    # planned references
+    ("{kind: layup_reference, options: {robot: arm}}", "options.robot", "one of"),
+    ("{kind: layup_reference, options: {plan: test3}}", "options.plan", "one of"),
+    ("{kind: layup_reference, options: {home: [0, 0]}}", "options.home", "of 6 items"),
+    ("{kind: layup_reference, options: {end_turn: 45}}", "options.end_turn", "<= 30"),
+    ("{kind: layup_reference, options: {approach_lambda: 1}}", "options.approach_lambda", "< 1"),
     # signal sources
     ("{kind: sinusoid, options: {size: 0}}", "options.size", "an integer >= 1"),
     ("{kind: sinusoid, options: {size: '6'}}", "options.size", "an integer >= 1, got '6'"),
