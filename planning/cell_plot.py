@@ -86,14 +86,14 @@ def draw_cell(ax, run: dict[str, np.ndarray], k: int, layout: CellLayout) -> Non
     ax.plot(*ring.T, color="tab:blue", lw=2)
     ax.plot(*np.vstack([pivots, pivots[:1]]).T, color="0.4", lw=1)
     t_m = base @ pose_to_transform(run[MANDREL][k])
-    phi = np.linspace(0.0, 2 * np.pi, 24)
+    phi = np.linspace(0.0, 2 * np.pi, 13)
     for b in layout.mandrel.branches():
         f = b.frame()
-        s = np.linspace(0.0, b.length, 6)
+        s = np.linspace(0.0, b.length, 4)
         ring3 = np.cos(phi)[:, None] * f[:, 0] + np.sin(phi)[:, None] * f[:, 1]
         pts = np.asarray(b.origin) + s[None, :, None] * f[:, 2] + b.radius * ring3[:, None, :]
         w = _world(t_m, pts.reshape(-1, 3)).reshape(pts.shape)
-        ax.plot_surface(w[..., 0], w[..., 1], w[..., 2], color="0.75", alpha=0.4, lw=0)
+        ax.plot_wireframe(w[..., 0], w[..., 1], w[..., 2], color="0.55", lw=0.6)
     path = fiber_path(layout.mandrel, (1, 2))
     ax.plot(*_world(t_m, path.point).T, color="tab:red", lw=2)
     for axis, color in enumerate(("r", "g", "b")):
@@ -114,7 +114,7 @@ def plot_cell(
         draw_cell(ax, run, k, layout)
         ax.set_title(f"{title}, t = {run['time'][k]:.2f} s", fontsize=10)
         ax.view_init(elev=25, azim=-150)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.96))
     fig.savefig(path)
     plt.close(fig)
     return path
