@@ -16,6 +16,7 @@ import numpy as np
 
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
 from cosim.errors import PortError, ScenarioError
+from cosim.portnames import selection, selection_text
 from cosim.scenario.events import add_events, event_signals
 from cosim.scenario.files import PathPolicy
 from cosim.scenario.loader import load_scenario
@@ -23,7 +24,7 @@ from cosim.scenario.partitions import check_partitions, crossing_loops, owners
 from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import ConnectionConfig, Scenario, UnitConfig
 from cosim.scenario.strict import Problems
-from cosim.system import Connection, SystemStructure, check_connection
+from cosim.system import Connection, SystemStructure, check_connection, overlap
 from cosim.time import to_s
 
 
@@ -177,30 +178,46 @@ def _connect(system: SystemStructure, item, where: str, problems: Problems) -> N
     try:
         src, sp = parse_endpoint(item.src)
         dst, dp = parse_endpoint(item.dst)
+        sp, src_el = selection(sp)
+        dp, dst_el = selection(dp)
     except ValueError as e:
         problems.add(where, str(e))
         return
     if {src, dst} & problems.broken_units:
         return
-    conn = Connection(src, sp, dst, dp, item.delay)
+    conn = Connection(src, sp, dst, dp, item.delay, src_el, dst_el)
     found = check_connection(system, conn)
     for message in found:
         problems.add(where, message)
     if not found:
-        if any(c.dst == dst and c.dst_port == dp for c in system.connections):
-            problems.add(where, f"input {dst}.{dp} is already connected")
+        if any(overlap(c, conn) for c in system.connections):
+            target = selection_text(dp, dst_el)
+            problems.add(where, f"input {dst}.{target} is already connected")
             return
         system.connections.append(conn)
 
 
+def _recordable(system: SystemStructure, ref: tuple[str, str]) -> bool:
+    """Numbers and bools are recorded; text and bytes ports (FMI String, Binary) are not."""
+    dtype = system.units[ref[0]].description.output(ref[1]).dtype
+    return np.dtype(dtype).kind in "biuf" if dtype not in ("str", "bytes") else False
+
+
 def _record_signals(s: Scenario, system: SystemStructure, problems: Problems) -> list:
     if s.record.signals is None:
-        chosen = [(u, p.name) for u, e in system.units.items() for p in e.description.outputs]
+        every = [(u, p.name) for u, e in system.units.items() for p in e.description.outputs]
+        chosen = [ref for ref in every if _recordable(system, ref)]
     else:
         chosen = []
         for i, text in enumerate(s.record.signals):
             ref = _signal(system, text, f"record.signals[{i}]", problems)
-            if ref and ref not in chosen:
+            if ref and not _recordable(system, ref):
+                dtype = system.units[ref[0]].description.output(ref[1]).dtype
+                problems.add(
+                    f"record.signals[{i}]",
+                    f"{text} carries {dtype} values; the recorder writes numbers and bools only",
+                )
+            elif ref and ref not in chosen:
                 chosen.append(ref)
     needed: list[tuple[str, str]] = []
     for name, m in s.metrics.items():
