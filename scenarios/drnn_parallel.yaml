@@ -10,7 +10,7 @@
 # unstable at 29 Hz on this model) and the bumpless start; the networks the thesis' initial
 # values. The robot outputs the true task-space lumped uncertainty (robot.dU_true: 0.2 x the
 # generalized force its cranks apply, eq. 6.3); `estimate_error` is dU - dU_hat (for the SMC
-# dU itself). The AKF's S is the camera model's static noise (see units.akf). 30 s simulated,
+# dU itself). The AKF's S is the camera model's static noise (pbvs_base.yaml). 30 s simulated,
 # tables after the 10 s transient.
 extends: pbvs_base.yaml
 name: drnn_parallel
@@ -28,16 +28,6 @@ units:
     build: {hold_pose: [0, 0, 0.116, 0, 0, 0]}
   transformer:
     build: {pose0: [0, 0, 0.116, 0, 0, 0]}
-  akf:
-    # S = per-axis variance of static measurements of this camera model (platform_rel, base
-    # target at the zero pose), thesis 3.5 [99]: the mean over 7 poses of the reference (t = 0,
-    # 5, ..., 30 s), 200 frames each; std 38, 161, 66 um and 0.35, 0.30, 0.30 e-3 rad. The
-    # thesis' S of pbvs_base (14-17 um on x, y, z) is 3-12 x too small in std for this sensor:
-    # the adaptive Q then takes the misassigned noise into the pose part and its rate part
-    # collapses (z: 3e-6 -> 2e-8 (m/s)^2 at 22-24 s), the AKF's z rate lags by ~1 s and the
-    # 29 Hz z loop loses its damping (README, chapter 6).
-    parameters:
-      s_diag: [1.44e-9, 2.60e-8, 4.32e-9, 1.24e-7, 8.73e-8, 9.15e-8]   # m^2, rad^2
 
 record:
   signals: [reference.y, reference.y_dot, robot.pose, robot.pose_dot, akf.pose, akf.rate,

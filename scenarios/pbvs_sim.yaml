@@ -25,7 +25,8 @@ compare:
       record:
         signals: [reference.y, reference.y_dot, robot.pose, robot.pose_dot, akf.pose, akf.rate,
                   camera.platform_rel, ctrl.force, ctrl.tau, transformer.tau,
-                  ctrl.s, robot.theta, ctrl.Kp_k, ctrl.Ki_k, ctrl.mu_k, ctrl.eta_k]
+                  ctrl.s, robot.theta, ctrl.Kp_k, ctrl.Ki_k, ctrl.mu_k, ctrl.eta_k,
+                  akf.q_diag]
       plots:
         gains_p: {signals: [ctrl.Kp_k], title: Tuned proportional gains Kp (eq. 5.19)}
         gains_i: {signals: [ctrl.Ki_k], title: Tuned integral gains Ki (eq. 5.19)}
