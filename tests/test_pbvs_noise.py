@@ -39,4 +39,3 @@ def test_adaptive_q_rate_part_does_not_collapse(smc_run):
     rate_q = late.signal("akf.q_diag")[:, 6:12]
     ratio = rate_q.min(axis=0) / rate_q.max(axis=0)
     assert np.all(ratio > RATIO_MIN), ratio
-
