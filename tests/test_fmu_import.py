@@ -12,6 +12,7 @@ for h = 0.1 differ from 0.1 in the last bits.
 from __future__ import annotations
 
 import logging
+import re
 import zipfile
 
 import fmpy
@@ -394,3 +395,33 @@ def test_element_selections_are_checked_for_size_before_running(tmp_path, connec
     with pytest.raises(ScenarioError) as err:
         plan_scenario(path, [ss.parent.parent])
     assert any(message in p.message for p in err.value.problems), err.value.problems
+
+
+def test_a_typed_port_crossing_computers_is_refused_before_running(tmp_path):
+    """The link's wire carries float64: an Int32 crossing partitions is refused, naming it."""
+    stair, integ = build("stair", 2), build("integrator", 2)
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        f"time: {{stop: 1}}\nunits:\n  stair: {{kind: fmu, path: {stair}}}\n"
+        f"  int: {{kind: fmu, path: {integ}}}\nconnections:\n  - stair.counter -> int.u\n"
+        "partitions: {a: [stair], b: [int]}\n"
+    )
+    with pytest.raises(ScenarioError) as err:
+        plan_scenario(path, [stair.parent.parent])
+    (problem,) = [p for p in err.value.problems if "links carry float64" in p.message]
+    assert "stair.counter is int32 and crosses from partition a to b" in problem.message
+
+
+def test_an_fmi3_instantiation_token_mismatch_fails_at_setup_naming_the_call(tmp_path):
+    path = build("dahlquist", 3)
+    bad = tmp_path / path.name
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "modelDescription.xml":
+                data = re.sub(rb'instantiationToken="[^"]+"', b'instantiationToken="{0}"', data)
+            zout.writestr(info, data)
+    with pytest.raises(
+        FmiCallError, match="fmi3InstantiateCoSimulation returned fmi3Error: .*mismatch"
+    ):
+        FmuUnit("d", bad).setup({}, 0)

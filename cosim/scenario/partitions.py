@@ -128,8 +128,27 @@ def check_partitions(s: Scenario, system: SystemStructure, base: Path, problems:
     for unit in system.units:
         if unit not in owner and unit not in problems.broken_units:
             problems.add("partitions", f"unit {unit!r} is in no partition")
+    _check_crossing_types(system, owner, problems)
     if link is not None:
         _check_link(link, s.partitions, base, problems)
+
+
+def _check_crossing_types(
+    system: SystemStructure, owner: dict[str, str], problems: Problems
+) -> None:
+    """The link's wire carries float64 values (cosim.links.wire): a typed port (an FMU's Int64,
+    Boolean, ...) crossing computers would arrive as floats, so it is refused here."""
+    for c in system.connections:
+        if c.src not in owner or c.dst not in owner or owner[c.src] == owner[c.dst]:
+            continue
+        dtype = system.units[c.src].description.output(c.src_port).dtype
+        if dtype != "float64":
+            problems.add(
+                "partitions",
+                f"connection {c}: {c.src}.{c.src_port} is {dtype} and crosses from partition "
+                f"{owner[c.src]} to {owner[c.dst]}; links carry float64 values only: keep both "
+                "units in one partition",
+            )
 
 
 def _link(s: Scenario, problems: Problems) -> LinkConfig | None:
