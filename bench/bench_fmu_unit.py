@@ -53,7 +53,7 @@ def bench_version(version: int, steps: int, repeat: int) -> dict[str, float]:
     unit.setup({}, 0)
     unit.start()
     api = unit._api  # the thin FMI layer the unit itself uses
-    raw_do = api.functions[f"fmi{version}DoStep"]
+    raw_do = api.function(f"fmi{version}DoStep")
     c = api.c
     if version == 2:
         out["raw doStep"] = best_us(lambda k: raw_do(c, k * 1e-3, 1e-3, 0), steps, repeat)
@@ -71,10 +71,12 @@ def bench_version(version: int, steps: int, repeat: int) -> dict[str, float]:
     vr_u, vr_y = (c_uint * 2)(0, 1), (c_uint * 2)(2, 3)
     val_u, val_y = (c_double * 2)(*e), (c_double * 2)()
 
+    real = "Real" if version == 2 else "Float64"
+
     def raw_cycle(k: int) -> None:
-        api.set_real(vr_u, 2, val_u)
+        api.set(real, vr_u, 2, val_u, 2)
         api.do_step(k * 1e-3, 1e-3)
-        api.get_real(vr_y, 2, val_y)
+        api.get(real, vr_y, 2, val_y, 2)
 
     out["raw set+do+get (choke point)"] = best_us(raw_cycle, steps, repeat)
     unit.end()

@@ -68,10 +68,12 @@ class FmuState:
 
 class _Block:
     """Preallocated value references and values for a list of ports: one array per FMI type,
-    so one get or set call per type moves every port."""
+    so one get or set call per type moves every port (the C names and arguments are made
+    once, here, for the hot path)."""
 
-    def __init__(self, maps: list[PortMap], types: Mapping[str, tuple[Any, str]]):
-        self.groups: list[tuple[str, Any, int, Any, int]] = []  # type, vrs, n_vr, values, n
+    def __init__(self, maps: list[PortMap], api: type[FmiApi]):
+        types = api.types
+        self.groups: list[tuple[str, str, tuple[Any, ...]]] = []  # get name, set name, args
         self.where: dict[str, tuple[np.ndarray, slice, str]] = {}
         by_type: dict[str, list[PortMap]] = {}
         for m in maps:
@@ -81,19 +83,23 @@ class _Block:
             n = sum(m.port.size for m in ms)
             values = (types[fmi_type][0] * n)()
             view = np.ctypeslib.as_array(values)
-            self.groups.append((fmi_type, (c_uint * len(vrs))(*vrs), len(vrs), values, n))
+            c_name = types[fmi_type][1]
+            args = ((c_uint * len(vrs))(*vrs), len(vrs), values) + (
+                (n,) if api.version == 3 else ()
+            )
+            self.groups.append((f"{api.prefix}Get{c_name}", f"{api.prefix}Set{c_name}", args))
             k = 0
             for m in ms:
                 self.where[m.port.name] = (view, slice(k, k + m.port.size), m.port.dtype)
                 k += m.port.size
 
     def get(self, api: FmiApi) -> None:
-        for fmi_type, vrs, n_vr, values, n in self.groups:
-            api.get(fmi_type, vrs, n_vr, values, n)
+        for name, _, args in self.groups:
+            api.call(name, *args)
 
     def set(self, api: FmiApi) -> None:
-        for fmi_type, vrs, n_vr, values, n in self.groups:
-            api.set(fmi_type, vrs, n_vr, values, n)
+        for _, name, args in self.groups:
+            api.call(name, *args)
 
 
 class FmuUnit(Unit):
@@ -130,10 +136,12 @@ class FmuUnit(Unit):
         self._par, self._unsettable = settable(md, v)
         api_cls = Fmi2Api if v == 2 else Fmi3Api
         self._api_cls: type[FmiApi] = api_cls
-        self._inputs = _Block(self._in, api_cls.types)
+        self._inputs = _Block(self._in, api_cls)
         direct = [m for m in self._out if feedthrough is None and m.feedthrough]
-        self._direct = _Block(direct, api_cls.types)  # got before doStep (module docstring)
-        self._after = _Block([m for m in self._out if m not in direct], api_cls.types)
+        self._direct = _Block(direct, api_cls)  # got before doStep (module docstring)
+        self._after = _Block([m for m in self._out if m not in direct], api_cls)
+        where = {**self._direct.where, **self._after.where}
+        self._reads = [(m.port.name, *where[m.port.name]) for m in self._out]
         self._direct_fresh = False  # the direct ports hold the values read before the step
         self._maps = {m.port.name: m for m in (*self._in, *self._par)}
         self.start_values = self._checked(dict(start_values or {}))
@@ -292,8 +300,7 @@ class FmuUnit(Unit):
         if not self._direct_fresh:  # at start, after a restore: read them now
             self._direct.get(self._fmi)
         self._after.get(self._fmi)
-        where = {**self._direct.where, **self._after.where}
-        return {m.port.name: _typed(where[m.port.name]) for m in self._out}
+        return {name: np.array(view[s], dtype=dt) for name, view, s, dt in self._reads}
 
     def reset(self) -> None:
         """Back to the state right after start() (or after setup() if not started)."""
@@ -346,11 +353,6 @@ class FmuUnit(Unit):
     def _require_state(self) -> None:
         if not self.supports_state:
             raise NotImplementedError(f"FMU {self.path.name} cannot get and set its state")
-
-
-def _typed(slot: tuple[np.ndarray, slice, str]) -> np.ndarray:
-    view, s, dtype = slot
-    return np.array(view[s], dtype=dtype)
 
 
 def _refuse_clocks(path: Path, md: Any) -> None:
