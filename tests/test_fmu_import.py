@@ -21,7 +21,7 @@ import pytest
 from thirdparty_build import build
 from thirdparty_models import MODELS
 
-from cosim.errors import ScenarioError
+from cosim.errors import ScenarioError, WiringError
 from cosim.execution import Execution
 from cosim.recording import read_csv
 from cosim.run import run_plan
@@ -425,3 +425,23 @@ def test_an_fmi3_instantiation_token_mismatch_fails_at_setup_naming_the_call(tmp
         FmiCallError, match="fmi3InstantiateCoSimulation returned fmi3Error: .*mismatch"
     ):
         FmuUnit("d", bad).setup({}, 0)
+
+
+def test_an_fmu_without_variable_steps_is_never_given_a_shorter_last_step(tmp_path):
+    """canHandleVariableCommunicationStepSize="false": a run its period does not divide is
+    refused before it starts (the master would otherwise shorten the last step)."""
+    path = build("dahlquist", 2)
+    fixed = tmp_path / path.name
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(fixed, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "modelDescription.xml":
+                data = data.replace(b'canHandleVariableCommunicationStepSize="true"',
+                                    b'canHandleVariableCommunicationStepSize="false"')  # fmt: skip
+            zout.writestr(info, data)
+    assert FmuUnit("d", fixed).describe().fixed_step
+    assert not FmuUnit("d", path).describe().fixed_step
+    system = SystemStructure()
+    system.add(FmuUnit("d", fixed), 125_000_000)
+    with pytest.raises(WiringError, match=r"does not divide the run .* \(fixed_step\)"):
+        Execution(system, 0, 1_100_000_000)

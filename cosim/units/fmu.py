@@ -167,6 +167,7 @@ class FmuUnit(Unit):
             feedthrough=ft,
             state_outputs=state if ft else (),
             unsettable=dict(self._unsettable),
+            fixed_step=not self.md.coSimulation.canHandleVariableCommunicationStepSize,
             kind="fmu",
             info={
                 "path": str(self.path),
