@@ -20,6 +20,7 @@ simulation alone; the setup (FMU builds, unit start) is timed apart.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import platform
 import signal
@@ -40,6 +41,7 @@ from cosim.observers.recorder import CsvRecorder
 from cosim.results_folder import ResultsFolder, write_json
 from cosim.scenario.apply import Plan
 from cosim.time import to_s
+from cosim.units.fmi_calls import LOGGER as FMU_LOGGER
 
 if TYPE_CHECKING:
     from cosim.report import AnalysisPlan
@@ -80,6 +82,24 @@ class _Terminate(BaseException):
 
     def __init__(self, signal_name: str):
         self.signal_name = signal_name
+
+
+@contextmanager
+def _fmu_log(path: Path) -> Iterator[None]:
+    """The FMUs' log messages (category, status, simulation time) go to the results folder's
+    fmu.log while the run lasts; the file exists only if an FMU logged something."""
+    handler = logging.FileHandler(path, encoding="utf-8", delay=True)
+    handler.setFormatter(logging.Formatter("%(sim_time).9g s %(name)s %(message)s"))
+    logger = logging.getLogger(FMU_LOGGER)
+    level = logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+        handler.close()
 
 
 @contextmanager
@@ -163,7 +183,8 @@ def run_plan(
             t0 = time.perf_counter()
             try:
                 try:
-                    execution.run()
+                    with _fmu_log(rf.path / "fmu.log"):
+                        execution.run()
                 finally:
                     result.setup_s, result.wall_s = execution.setup_wall_s, execution.run_wall_s
                     manifest.update(_timings(result, execution, recorder, t0))

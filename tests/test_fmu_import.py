@@ -445,3 +445,17 @@ def test_an_fmu_without_variable_steps_is_never_given_a_shorter_last_step(tmp_pa
     system.add(FmuUnit("d", fixed), 125_000_000)
     with pytest.raises(WiringError, match=r"does not divide the run .* \(fixed_step\)"):
         Execution(system, 0, 1_100_000_000)
+
+
+def test_a_run_writes_the_fmus_log_into_its_results_folder(tmp_path):
+    """logging_on: the ball's event messages land in results/fmu.log with the communication
+    point, the unit, category and status; a run whose FMUs log nothing has no fmu.log."""
+    path = build("bouncing", 3)
+    units = f"  ball: {{kind: fmu, path: {path}, options: {{logging_on: true}}}}\n"
+    run_scenario(tmp_path, units, 1.0, 1 / 64)
+    lines = (tmp_path / "out" / "fmu.log").read_text().splitlines()
+    assert lines[0] == "0.4375 s cosim.fmu.ball [logEvents] OK: bounce 1 at t = 0.452 s"
+    quiet = tmp_path / "quiet"
+    quiet.mkdir()
+    run_scenario(quiet, f"  ball: {{kind: fmu, path: {path}}}\n", 1.0, 1 / 64)
+    assert not (quiet / "out" / "fmu.log").exists()

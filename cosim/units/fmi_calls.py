@@ -46,6 +46,7 @@ from typing import Any
 
 from cosim.errors import CosimError
 
+LOGGER = "cosim.fmu"  # parent of every FMU instance's logger (`cosim.fmu.<instance>`)
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _LEVEL = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL)
 DISCARD, ERROR = 2, 3
@@ -227,7 +228,8 @@ class FmiApi:
         self.functions: dict[str, Any] = {}
         self.c: int | None = None
         self.log: deque[str] = deque(maxlen=50)
-        self.logger = logging.getLogger(f"cosim.fmu.{instance_name}")
+        self.logger = logging.getLogger(f"{LOGGER}.{instance_name}")
+        self.time = 0.0  # the communication point of the call under way, for log records
 
     def function(self, name: str) -> Any:
         """The C function `name` with its declared signature (bound once)."""
@@ -260,7 +262,7 @@ class FmiApi:
         cat = (category or b"").decode("utf-8", "replace")
         name = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
         level = _LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR
-        self.logger.log(level, "[%s] %s: %s", cat, name, text)
+        self.logger.log(level, "[%s] %s: %s", cat, name, text, extra={"sim_time": self.time})
         self.log.append(f"[{cat}] {text}" if cat else text)
 
     # --- typed values ---

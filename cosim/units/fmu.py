@@ -275,7 +275,9 @@ class FmuUnit(Unit):
         if self._direct.groups:  # y(t) from the inputs of t, before the step
             self._direct.get(self._fmi)
             self._direct_fresh = True
-        result = self._fmi.do_step(t_ns / 1e9, dt_ns / 1e9)
+        api = self._fmi
+        api.time = t = t_ns / 1e9
+        result = api.do_step(t, dt_ns / 1e9)
         if result is not None:
             self._request_stop(result, t_ns, dt_ns)
 
