@@ -459,3 +459,32 @@ def test_a_run_writes_the_fmus_log_into_its_results_folder(tmp_path):
     quiet.mkdir()
     run_scenario(quiet, f"  ball: {{kind: fmu, path: {path}}}\n", 1.0, 1 / 64)
     assert not (quiet / "out" / "fmu.log").exists()
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_recorded_csv_keeps_every_type_exact(tmp_path, version):
+    """Through a scenario and the CSV: Int64 2**53 + 1 doubled and a UInt64 near 2**64 are
+    written as exact integers, equal to fmpy's values; every column of the last row."""
+    path = build("feedthrough", version)
+    inputs = "{i32_in: 7, bool_in: true, enum_in: 3"
+    inputs += ", i64_in: 9007199254740993, u64_in: 1}" if version == 3 else "}"
+    units = f"  ft:\n    kind: fmu\n    path: {path}\n    inputs: {inputs}\n"
+    run_scenario(tmp_path, units, 0.5, 0.125)
+    header, *rows = (tmp_path / "out" / "timeseries.csv").read_text().splitlines()
+    last = dict(zip(header.split(","), rows[-1].split(","), strict=True))
+    starts = {"i32_in": 7, "bool_in": True, "enum_in": 3}
+    if version == 3:
+        starts |= {"i64_in": 9007199254740993, "u64_in": 1}
+    ref = reference(path, 0.5, 0.125, start_values=starts)[-1]
+    for column, text in last.items():
+        if column == "time":
+            continue
+        want = ref[column.split(".")[1]]
+        if isinstance(want, float | np.floating):
+            assert float(text) == float(want), column
+        else:
+            assert int(text) == int(want), column
+    if version == 3:
+        assert last["ft.i64_out"] == str(2 * 9007199254740993)
+        assert last["ft.u64_out"] == "18446744073709551558"
+    assert last["ft.bool_out"] == "0"  # true xor true, written as 0 / 1
