@@ -34,7 +34,7 @@ def unit(built, request):
     """(StepFunction, started FmuUnit, period in ns) of one chapter-6 controller."""
     name, version = request.param
     step, path = built(name, version)
-    u = FmuUnit(name, path, feedthrough=True)
+    u = FmuUnit(name, path, feedthrough=True)  # our exported controllers: y after doStep
     u.setup({}, 0)
     u.start()
     yield step, u, round(float(step.default_parameters()[0]) * 1e9)
