@@ -65,12 +65,13 @@ units:
     # S = per-axis variance of static measurements of this camera model (platform_rel, base
     # target at the zero pose), thesis 3.5 [99]: the mean over 7 poses of drnn_parallel's
     # reference (t = 0, 5, ..., 30 s), 200 frames each; std 38, 161, 66 um and 0.35, 0.30,
-    # 0.30 e-3 rad, within 20 % at the poses of pbvs_case1/pbvs_case2 too
-    # (tests/test_drnn_parallel.py, tests/test_pbvs_noise.py). The thesis' S (the AKF's
+    # 0.30 e-3 rad (tests/test_drnn_parallel.py recomputes it); at 9 poses of pbvs_case1's and
+    # of pbvs_case2's reference the variances are within 11 % of these. The thesis' S (the AKF's
     # default, 14-17 um on x, y, z) is 3-12 x too small in std for this sensor: the adaptive Q
-    # then takes the misassigned noise into its pose part, its rate part collapses (pbvs_case2,
-    # x: 1.8e-6 -> 4.5e-8 (m/s)^2 over 10-20 s), the filter's rate gain falls and the 29 Hz loop
-    # loses its damping (README, chapters 5 and 6).
+    # then takes the misassigned noise into its pose part and its rate part collapses
+    # (pbvs_case2's SMC, x: 2.3e-6 -> 2.5e-8 (m/s)^2 from 10 to 20 s, tests/test_pbvs_noise.py),
+    # the filter's rate gain with it (in drnn_parallel the z loop lost its damping: README,
+    # chapter 6). README, chapter 5: what this changes in the chapter-5 comparisons.
     parameters:
       s_diag: [1.44e-9, 2.60e-8, 4.32e-9, 1.24e-7, 8.73e-8, 9.15e-8]   # m^2, rad^2
   ctrl:
