@@ -8,6 +8,9 @@ records. libcosim's fixed-step algorithm is Jacobi (every unit reads the values 
 step), so our connections are declared `delay` here to compute the same thing; the script checks
 that both end with identical outputs. Prints the best wall time of each and the ratio
 ours / libcosim (target <= 1.0). Times include instantiation and initialisation on both sides.
+Beside them, the floors measured in the same run (bench/floors.py): the FMU's raw fmi2DoStep
+and our master on the same chain with units that do nothing. Pin it to one core
+(`taskset -c 0`); on a loaded machine the ratio moves, the floors less.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import argparse
 import time
 
 import numpy as np
+from floors import fmu_floor_us, master_floor_us
 from fmpy import read_model_description
 
 from controllers.pid import make_pid
@@ -31,13 +35,18 @@ def chain_fmu():
     return build_fmu(make_pid(6, kp=0.5, ki=0.1), 2)
 
 
-def run_ours(path, n_units: int, steps: int) -> tuple[float, np.ndarray]:
+def chain(path, n_units: int) -> SystemStructure:
     system = SystemStructure()
     units = [FmuUnit(f"pid{i}", path, feedthrough=True) for i in range(n_units)]
     for i, unit in enumerate(units):
         system.add(unit, DT_NS, initial_inputs={"r": np.ones(6)} if i == 0 else {})
     for i in range(n_units - 1):
         system.connect(f"pid{i}", "u", f"pid{i + 1}", "r", delay=True)
+    return system
+
+
+def run_ours(path, n_units: int, steps: int) -> tuple[float, np.ndarray]:
+    system = chain(path, n_units)
     # our master also evaluates feedthrough units AT the stop: `steps` doSteps end at
     # (steps - 1) ms, the last one libcosim's simulate_until(steps ms) makes
     execution = Execution(system, 0, (steps - 1) * DT_NS)
@@ -99,6 +108,17 @@ def main() -> None:
     print(f"  ratio ours / libcosim = {min(ours) / min(theirs):.2f}  (target <= 1.0)")
     same = bool(np.array_equal(y_ours, y_lib))
     print(f"  final outputs identical: {same}  (ours {y_ours[0]:.17g}, libcosim {y_lib[0]:.17g})")
+    system = chain(path, 1)
+    execution = Execution(system, 0, 10**15)
+    execution.start()
+    try:
+        raw = fmu_floor_us(system.units["pid0"].unit, steps, DT_NS / 1e9, rep)
+    finally:
+        execution.close()
+    master = master_floor_us(chain(path, n), steps, DT_NS, rep) / n
+    print("floors, same run (us per unit step):")
+    print(f"  fmi2DoStep alone            {raw:.2f}")
+    print(f"  master, units doing nothing {master:.2f}")
 
 
 if __name__ == "__main__":

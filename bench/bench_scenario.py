@@ -5,8 +5,11 @@
 Runs the scenario (default scenarios/serial_smc.yaml; for a comparison, one variant) through
 the master, recording to a temporary folder exactly as `cosim run` does, and prints the
 real-time factor (targets: serial_smc >= 20x, pbvs_case2 >= 10x, on one core), then the cost
-per base step of each unit's calls and of the master itself, measured in the same process.
-Setup (Exudyn model, FMU instantiation) is not timed.
+per base step of each unit's calls and of the master itself, measured in the same process,
+and beside them their floors measured in the same run (bench/floors.py): each Exudyn plant's
+solver alone, each FMU's raw fmi2DoStep, the master on the same structure with units that do
+nothing. Setup (Exudyn model, FMU instantiation) is not timed. Pin it to one core
+(`taskset -c 0`) and read a loaded machine's numbers as such.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+
+from floors import exudyn_floor_us, fmu_floor_us, master_floor_us
 
 from cosim.execution import Execution
 from cosim.observers.recorder import CsvRecorder
@@ -90,6 +95,29 @@ def main() -> None:
         print(f"  {key:28s} {total / steps * 1e6:7.1f}")
     units = sum(totals.values())
     print(f"  {'master + recorder (rest)':28s} {(wall - units) / steps * 1e6:7.1f}")
+    print_floors(args.scenario, args.variant, min(steps, 2000), args.repeat)
+
+
+def print_floors(path: Path, variant: str | None, steps: int, repeat: int) -> None:
+    """The floors of the figures above, on a fresh copy of the plan (bench/floors.py)."""
+    plan = load(path, variant)
+    base = plan.scenario.time.step
+    execution = Execution(plan.system, 0, 10**15)
+    execution.start()
+    print(f"floors, same run (us per step of the unit; master per {base / 1e6:g} ms base step):")
+    try:
+        for name, e in plan.system.units.items():
+            n = max(1, steps * base // e.period_ns)
+            plant = exudyn_floor_us(e.unit, n, e.period_ns / 1e9, repeat)
+            if plant is not None:
+                print(f"  {name + ' Exudyn solver alone':28s} {plant:7.1f}")
+            fmu = fmu_floor_us(e.unit, n, e.period_ns / 1e9, repeat)
+            if fmu is not None:
+                print(f"  {name + ' fmi2DoStep alone':28s} {fmu:7.1f}")
+    finally:
+        execution.close()
+    master = master_floor_us(plan.system, steps, base, repeat)
+    print(f"  {'master, units doing nothing':28s} {master:7.1f}")
 
 
 if __name__ == "__main__":

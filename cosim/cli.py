@@ -14,6 +14,7 @@ toolkit's own errors (CosimError); anything else is a bug and shows its tracebac
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -79,6 +80,13 @@ def _run_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     r.add_argument("--variant", help="of a comparison scenario, run only this variant")
     r.add_argument(
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="of a comparison scenario, run N variants at once in processes of their own "
+        "(default: the number of cores; the results are the same as one at a time)",
+    )
+    r.add_argument(
         "--format",
         choices=("csv", "npy"),
         help="results time series: timeseries.csv or timeseries.npy (default: the scenario's "
@@ -123,6 +131,8 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.realtime is not None and not args.realtime > 0:
         raise UsageError(f"--realtime: FACTOR must be > 0, got {args.realtime:g}")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs: N must be >= 1, got {args.jobs}")
     plan = plan_scenario(args.scenario, args.allow_path)
     stop = _stop_ns(args.stop, plan.scenario.time.start)
     folder = args.output or child(Path("results"), plan.scenario.name)
@@ -131,7 +141,8 @@ def _run(args: argparse.Namespace) -> int:
 
         return run_cli(plan, folder, args)
     if plan.variants and args.variant is None:
-        return _compare(plan, folder, not args.quiet, stop, args.format)
+        jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+        return _compare(plan, folder, not args.quiet, stop, args.format, jobs)
     if args.variant is not None:
         if args.variant not in plan.variants:
             known = ", ".join(plan.variants) or "none (no compare section)"
@@ -158,10 +169,12 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _compare(plan, folder: Path, progress: bool, stop: int | None, fmt: str | None) -> int:
+def _compare(
+    plan, folder: Path, progress: bool, stop: int | None, fmt: str | None, jobs: int
+) -> int:
     from cosim.compare import run_comparison
 
-    results = run_comparison(plan, folder, progress=progress, stop_ns=stop, fmt=fmt)
+    results = run_comparison(plan, folder, progress, stop, fmt=fmt, jobs=jobs)
     for name, r in results.items():
         print(f"{name}: {r.folder}/ ({r.real_time_factor:.1f}x real time)")
     print((folder / "comparison.md").read_text().rstrip())

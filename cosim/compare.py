@@ -15,10 +15,14 @@ comparison.json and one PNG per compared plot into results/<name>/.
 from __future__ import annotations
 
 import json
+import multiprocessing
+import pickle
 import sys
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from cosim.errors import CosimError
 from cosim.results_folder import ResultsFolder
 from cosim.scenario.apply import Plan
 from cosim.scenario.variants import plan_variants, slug
@@ -30,6 +34,77 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr)
 
 
+def _label(plan: Plan, variant: str) -> str:
+    return f"[{plan.scenario.name}/{variant}] "
+
+
+def _in_turn(plan: Plan, into: Path, progress, stop_ns, fmt, say, jobs) -> dict:
+    from cosim.run import run_plan
+
+    return {
+        name: run_plan(
+            p,
+            into / slug(name),
+            progress,
+            stop_ns,
+            note=say,
+            fmt=fmt,
+            label=_label(plan, name),
+            inside=True,
+        )  # fmt: skip
+        for name, p in plan.variants.items()
+    }
+
+
+def _in_processes(plan: Plan, into: Path, progress, stop_ns, fmt, say, jobs) -> dict:
+    """The variants in a pool of `jobs` processes (spawned: no state shared with this one)."""
+    allow = plan.paths.roots[1:] if plan.paths is not None else ()
+    context = multiprocessing.get_context("spawn")
+    workers = min(jobs, len(plan.variants))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {
+            name: pool.submit(
+                _run_variant,
+                plan.file,
+                tuple(allow),
+                name,
+                into / slug(name),
+                progress,
+                stop_ns,
+                fmt,
+                _label(plan, name),
+            )  # fmt: skip
+            for name in plan.variants
+        }
+        outcomes = {name: f.result() for name, f in futures.items()}
+    for _, error in outcomes.values():
+        if error is not None:
+            raise error
+    return {name: result for name, (result, _) in outcomes.items()}
+
+
+def _run_variant(file, allow, name, folder, progress, stop_ns, fmt, label):
+    """One variant in a worker process: (RunResult, None) or (None, the error it raised)."""
+    from cosim.run import run_plan
+    from cosim.scenario.apply import plan_scenario
+
+    try:
+        variant = plan_scenario(file, allow).variants[name]
+        result = run_plan(variant, folder, progress, stop_ns, fmt=fmt, label=label, inside=True)
+        return result, None
+    except BaseException as e:  # noqa: BLE001 - handed to the parent, which raises it
+        return None, _portable(e)
+
+
+def _portable(error: BaseException) -> BaseException:
+    """The error itself if it survives pickling, else a CosimError with its message."""
+    try:
+        pickle.loads(pickle.dumps(error))
+    except Exception:  # noqa: BLE001 - any pickling failure: fall back to the text
+        return CosimError(f"{type(error).__name__}: {error}")
+    return error
+
+
 def run_comparison(
     plan: Plan,
     folder: Path,
@@ -37,14 +112,18 @@ def run_comparison(
     stop_ns: int | None = None,
     note: Callable[[str], None] | None = None,
     fmt: str | None = None,
+    jobs: int = 1,
 ):
     """Run every variant, then tabulate and overlay. Returns {variant: RunResult}.
 
-    The comparison folder is fresh and swapped in at the end like a run's (cosim.run)."""
+    The comparison folder is fresh and swapped in at the end like a run's (cosim.run), with
+    one lock and one `.prev` for all its variants. `jobs` > 1 runs the variants in that many
+    processes (each plans the scenario again from its file, so `plan` must be as planned from
+    it); every variant computes the same numbers either way. After a failure the variants
+    that ran stay, and the first failure in variant order is raised."""
     from cosim.plots import plot_comparison
     from cosim.recording import read_recording
     from cosim.report import AnalysisPlan
-    from cosim.run import run_plan
     from cosim.tables import comparison_table
 
     cfg = plan.scenario.compare
@@ -52,10 +131,8 @@ def run_comparison(
     say = note or _stderr
     with ResultsFolder(folder, say) as rf:
         try:
-            results = {
-                name: run_plan(p, rf.path / slug(name), progress, stop_ns, note=say, fmt=fmt)
-                for name, p in plan.variants.items()
-            }
+            runs_of = _in_processes if jobs > 1 and len(plan.variants) > 1 else _in_turn
+            results = runs_of(plan, rf.path, progress, stop_ns, fmt, say, jobs)
         except BaseException:
             rf.publish()  # the variants that ran stay, beside the failed one's manifest
             raise

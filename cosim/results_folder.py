@@ -8,8 +8,10 @@ failed or interrupted run as `X.prev/`. A run killed outright (SIGKILL, power lo
 it as `X.killed/` and says so.
 
 `X.lock` beside the folder (an flock, released by the kernel even after SIGKILL) keeps two
-runs from writing one folder. No path of the folder may be a symlink, and every file name is
-one plain component inside it (`child`), so nothing is written outside the folder.
+runs from writing one folder. A comparison's variants run into `InsideFolder`s within the
+comparison's own folder: its one lock and its one `.prev` cover them all. No path of the
+folder may be a symlink, and every file name is one plain component inside it (`child`), so
+nothing is written outside the folder.
 """
 
 from __future__ import annotations
@@ -171,4 +173,28 @@ class ResultsFolder:
                 f"cannot swap {self.path.name} in as {self.shown}: {_reason(e)}; "
                 f"the run's results stay in {self.shown.with_name(self.path.name)}"
             ) from e
+        return self.final
+
+
+class InsideFolder:
+    """A run's folder inside one a ResultsFolder owns (a comparison's variant): created empty,
+    with no lock, partial folder or `.prev` of its own (the owner's cover it); same interface."""
+
+    def __init__(self, final: Path, note: Callable[[str], None] | None = None):
+        self.shown = Path(final)
+        child(self.shown.parent, self.shown.name)
+        self.final = self.path = Path(os.path.abspath(final))
+
+    def __enter__(self) -> InsideFolder:
+        try:
+            _refuse_link(self.final)
+            self.final.mkdir(parents=True)
+        except OSError as e:
+            raise ResultsError(f"cannot use results folder {self.shown}: {_reason(e)}") from e
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+    def publish(self) -> Path:
         return self.final

@@ -38,7 +38,7 @@ from cosim.errors import CosimError, LinkError, RunStopped
 from cosim.execution import Execution
 from cosim.observers.progress import Progress
 from cosim.observers.recorder import Recorder, make_recorder
-from cosim.results_folder import ResultsFolder, write_json
+from cosim.results_folder import InsideFolder, ResultsFolder, write_json
 from cosim.scenario.apply import Plan
 from cosim.time import to_s
 
@@ -129,6 +129,8 @@ def run_plan(
     realtime: float | None = None,
     note: Callable[[str], None] = _stderr,
     fmt: str | None = None,
+    label: str | None = None,
+    inside: bool = False,
 ) -> RunResult:
     """Run `plan` into `folder` (fresh, swapped in at the end; the one it replaces is kept as
     `<folder>.prev`). On a failure the CSV and the manifest stay and the error is raised;
@@ -136,13 +138,15 @@ def run_plan(
 
     `realtime` paces the run to the wall clock at that factor (1.0 = real time) and records
     overrun statistics in the manifest; the numbers are the same as without pacing. `fmt`
-    ('csv', 'npy') overrides the scenario's `record.format`."""
+    ('csv', 'npy') overrides the scenario's `record.format`. `label` starts the progress lines
+    (default `[name] `). `inside`: the folder lies in one a comparison owns (InsideFolder: no
+    lock or `.prev` of its own), and progress lines are never overwritten in place."""
     s = plan.scenario
     stop = stop_ns if stop_ns is not None else s.time.stop
     analysis = preflight(plan, stop)  # what validate checks, before anything is written
     observers: list = []
     if progress:
-        observers.append(Progress(label=f"[{s.name}] "))
+        observers.append(Progress(label=label or f"[{s.name}] ", inline=not inside))
     pacer = None
     if realtime is not None:
         from cosim.observers.pacer import RealTimePacer
@@ -151,7 +155,8 @@ def run_plan(
         observers.append(pacer)
     for line in analysis.skipped:
         note(f"note: {line}")
-    rf = ResultsFolder(folder, note)
+    rf: ResultsFolder | InsideFolder
+    rf = InsideFolder(folder) if inside else ResultsFolder(folder, note)
     recorder = make_recorder(fmt or s.record.format, rf.path, plan.record, plan.record_period_ns)
     csv = recorder.path
     execution = Execution(plan.system, s.time.start, stop, [recorder, *observers])

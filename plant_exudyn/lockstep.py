@@ -27,7 +27,12 @@ Facts this class encodes (Exudyn 1.13):
   (the implicit solvers' state) and time are saved and restored separately here. Continuation
   after a restore is bit exact for explicit RK44 and NewmarkIndex3; for generalized-alpha with
   spectral radius < 1 the solver's extra algorithmic state is not saved.
-- File output and solver console output are switched off.
+- File output and solver console output are switched off, and so is the solver's own sensor
+  evaluation (sensors are polled with GetSensorValues; nothing may store or write them).
+- Explicit solvers compute the accelerations at the end of every step only for output; with
+  `LockstepConfig.end_of_step_accelerations = False` that extra evaluation of the equations
+  of motion (one of five per RK44 step) is skipped, for a plant that never reads them. The
+  state, and so every result, stays bit for bit the same.
 - `SolveSteps` sets `conv.jacobianUpdateRequested` at the start of every call, so each macro step
   pays a fresh Newton matrix and its factorisation, although modified Newton keeps one within a
   call. It calls `FinishStep` right after that request and before the first step; with
@@ -95,6 +100,7 @@ class LockstepConfig:
     verbose: int = 0
     reuse_jacobian: bool = False  # implicit solvers only: keep the Newton matrix across calls
     jacobian_refresh_iterations: int = 3  # reuse_jacobian: more iterations -> fresh next step
+    end_of_step_accelerations: bool = True  # explicit solvers: False skips their evaluation
 
     def __post_init__(self) -> None:
         if self.solver not in EXPLICIT_SOLVERS and self.solver not in IMPLICIT_SOLVERS:
@@ -267,8 +273,10 @@ def _make_settings(config: LockstepConfig) -> exu.SimulationSettings:
     s.show.statistics = False
     s.timeIntegration.automaticStepSize = False
     ti = s.timeIntegration
+    s.solution.sensors.active = False  # sensors are polled, never stored (see module doc)
     if config.explicit:
         ti.solverType = EXPLICIT_SOLVERS[config.solver]
+        ti.explicit.computeEndOfStepAccelerations = config.end_of_step_accelerations
     else:
         ti.solverType = IMPLICIT_SOLVERS[config.solver]
         ga = ti.generalizedAlpha

@@ -12,8 +12,12 @@ folded into the first link's preHT, since CreateKinematicTree ignores a base rot
 
 Friction (inside the integration): viscous Fv qd through the tree's joint D-control (P = 0,
 velocity offset 0: torque -D qd, evaluated in C++ at every stage); the smoothed Coulomb term
-Fc tanh(qd / eps) through the tree's force user function (a Python call per RK stage), only if
-some Fc != 0.
+Fc tanh(qd / eps) through the tree's force user function, only if some Fc != 0, given as an
+Exudyn symbolic function: an expression tree evaluated in C++ at every RK stage, with no
+Python call (a Python function there cost ~18 us per 1 ms step). The law is the same; the
+tanh is the C library's instead of NumPy's vectorised one, which differ in the last bit for
+some arguments, so runs differ from the Python-callback version by rounding only (~1e-16 rad
+on serial_smc's joint angles over 10 s).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from typing import Annotated, Any
 import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
+from exudyn import symbolic as _symbolic
 from exudyn.robotics import Robot, RobotBase, RobotLink, RobotTool
 
 from afp_cell.m20ia import M20iAParameters
@@ -36,6 +41,7 @@ from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.lockstep import SOLVERS, LockstepConfig, LockstepSolver
 
 _AXIS_NAMES = ("x", "y", "z")
+esym: Any = _symbolic  # Exudyn's stub of the symbolic module is narrower than the module
 
 
 @dataclass
@@ -51,6 +57,7 @@ class SerialRobotModel:
     roller_sensor_pos: int
     com_sensors: tuple[int, ...]
     flange_in_link6: np.ndarray  # rotation of F_es in the Exudyn frame of link 6
+    friction: Any = None  # the symbolic friction function: must live as long as the system
 
     def q(self) -> np.ndarray:
         return np.array(self.mbs.systemData.GetODE2Coordinates())
@@ -131,18 +138,12 @@ def build_serial_robot(
             )
         )
         parent_flip = flip
-    fc = np.asarray(params.coulomb, float)
-    eps = float(params.coulomb_eps)
-    user: Any = 0
-    if np.any(fc != 0.0):
-
-        def friction(mbs_, t, item, q, q_t):  # noqa: ARG001 - Exudyn's signature
-            return -fc * np.tanh(np.asarray(q_t) / eps)
-
-        user = friction
-
-    handles = robot.CreateKinematicTree(mbs, forceUserFunction=user)
+    handles = robot.CreateKinematicTree(mbs)
     node, tree = handles["nodeGeneric"], handles["objectKinematicTree"]
+    fc = np.asarray(params.coulomb, float)
+    friction = None
+    if np.any(fc != 0.0):
+        friction = coulomb_friction(mbs, tree, fc, float(params.coulomb_eps))
     mbs.SetNodeParameter(node, "initialCoordinates", list(_vec6(q0)))
     mbs.SetNodeParameter(node, "initialCoordinates_t", list(_vec6(qd0)))
     mbs.SetObjectParameter(tree, "jointForceVector", [0.0] * 6)
@@ -177,7 +178,42 @@ def build_serial_robot(
             sensor(i, np.asarray(robot.GetLink(i).COM, float), pos) for i in range(6)
         ),
         flange_in_link6=flange_in_link6,
+        friction=friction,
     )
+
+
+def coulomb_friction(mbs: exu.MainSystem, tree: int, fc: np.ndarray, eps: float) -> Any:
+    """Joint torques -Fc tanh(qd / eps) as the tree's symbolic force user function (set on
+    the tree). Returns what must stay alive with the system: the function and its expression.
+
+    Exudyn's own converter (CreateSymbolicUserFunction) records vector arguments of length 0,
+    so q and q_t are made here with the tree's six coordinates."""
+    recording = esym.GetRecording()
+    esym.SetRecording(True)
+    try:
+        args = [
+            mbs,
+            esym.Real("t", 0.0),
+            esym.Real("itemNumber", 0),
+            esym.Vector("q", [0.0] * 6),
+            esym.Vector("q_t", [0.0] * 6),
+        ]
+        q_t = args[4]
+        torque = esym.Vector([float(-fc[i]) * esym.tanh(q_t[i] / eps) for i in range(6)])
+    finally:
+        esym.SetRecording(recording)
+    recorded = {
+        "functionName": "coulomb_friction",
+        "argList": args,
+        "argTypeList": ["MainSystem", "Real", "Index", "StdVector", "StdVector"],
+        "returnValue": torque,
+        "returnType": "StdVector",
+    }
+    function = esym.UserFunction()
+    index = exu.ObjectIndex(tree)  # type: ignore[attr-defined]  # not in Exudyn's stub exports
+    function.SetUserFunctionFromDict(mbs, recorded, "forceUserFunction", index, "None")
+    mbs.SetObjectParameter(tree, "forceUserFunction", function)
+    return function, args, torque
 
 
 def _vec6(v: np.ndarray | None) -> np.ndarray:
@@ -208,7 +244,8 @@ class SerialRobotUnit(Unit):
         params: M20iAParameters | None = None,
     ):
         super().__init__(name)
-        self.config = LockstepConfig(solver=solver)
+        # no output reads accelerations: RK44 skips their end-of-step evaluation (lockstep)
+        self.config = LockstepConfig(solver=solver, end_of_step_accelerations=False)
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.substeps = substeps

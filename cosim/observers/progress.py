@@ -11,15 +11,22 @@ from cosim.time import to_s
 
 
 class Progress:
-    """Prints a line at most every `interval` wall seconds (overwritten in place on a TTY)."""
+    """Prints a line at most every `interval` wall seconds, overwritten in place on a TTY
+    unless `inline` is False (runs in parallel share the terminal: one line each)."""
 
-    def __init__(self, stream: TextIO | None = None, interval: float = 1.0, label: str = ""):
+    def __init__(
+        self,
+        stream: TextIO | None = None,
+        interval: float = 1.0,
+        label: str = "",
+        inline: bool = True,
+    ):
         self.stream = stream or sys.stderr
         self.interval = interval
         self.label = label
         self._t0 = 0.0
         self._last = 0.0
-        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._tty = inline and bool(getattr(self.stream, "isatty", lambda: False)())
 
     def start(self, execution: Execution) -> None:
         self._t0 = self._last = time.monotonic()
