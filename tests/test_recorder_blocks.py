@@ -158,27 +158,33 @@ def test_typed_ports_are_written_exactly(tmp_path):
     assert rec.signal("x.i")[300, 1] == -301.0
 
 
-def test_a_killed_run_leaves_whole_blocks(tmp_path):
-    """SIGKILL in the middle of a run: the file holds the header and whole rows, all but the
-    rows of the block being filled."""
-    path = tmp_path / "k.csv"
+def _killed_run(path: Path, recorder: str) -> None:
+    """A run recording into `path` with `recorder` (a class of cosim.observers.recorder),
+    killed with SIGKILL at 1.3 s of a 5 s run."""
     code = textwrap.dedent(
         f"""
         import os, signal, sys
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         from test_recorder_blocks import Typed
         from cosim.execution import Execution
-        from cosim.observers.recorder import CsvRecorder
+        from cosim.observers.recorder import {recorder} as Recorder
         from cosim.system import SystemStructure
         system = SystemStructure()
         system.add(Typed("x"), 1_000_000)
         kill = lambda t: t == 1300 * 1_000_000 and os.kill(os.getpid(), signal.SIGKILL)
-        rec = CsvRecorder({str(path)!r}, [("x", "y"), ("x", "i")], 1_000_000)
+        rec = Recorder({str(path)!r}, [("x", "y"), ("x", "i")], 1_000_000)
         Execution(system, 0, 5_000_000_000, [rec], on_instant=kill).run()
         """
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == -signal.SIGKILL, proc.stderr
+
+
+def test_a_killed_run_leaves_whole_blocks(tmp_path):
+    """SIGKILL in the middle of a run: the file holds the header and whole rows, all but the
+    rows of the block being filled."""
+    path = tmp_path / "k.csv"
+    _killed_run(path, "CsvRecorder")
     text = path.read_text()
     assert text.endswith("\n")
     rows = text.count("\n") - 1
@@ -219,23 +225,7 @@ def test_a_scenario_runs_into_npy_with_the_same_metrics(tmp_path):
 
 def test_a_killed_npy_run_reads_back_its_whole_blocks(tmp_path):
     path = tmp_path / "k.npy"
-    code = textwrap.dedent(
-        f"""
-        import os, signal, sys
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from test_recorder_blocks import Typed
-        from cosim.execution import Execution
-        from cosim.observers.recorder import NpyRecorder
-        from cosim.system import SystemStructure
-        system = SystemStructure()
-        system.add(Typed("x"), 1_000_000)
-        kill = lambda t: t == 1300 * 1_000_000 and os.kill(os.getpid(), signal.SIGKILL)
-        rec = NpyRecorder({str(path)!r}, [("x", "y"), ("x", "i")], 1_000_000)
-        Execution(system, 0, 5_000_000_000, [rec], on_instant=kill).run()
-        """
-    )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    _killed_run(path, "NpyRecorder")
     rec = read_recording(path)
     assert 1300 - BLOCK_ROWS <= len(rec) <= 1300
     assert rec.time.tolist() == [k / 1000 for k in range(len(rec))]
