@@ -22,6 +22,7 @@ its rotating table is `stage_height` above the platform frame; the mandrel is fi
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -85,28 +86,21 @@ class RSSGeometry:
     def leg_sign(self, k: int) -> float:
         return -1.0 if k % 2 == 0 else 1.0
 
+    # The three below are constant for a geometry and sit on the plant's every step
+    # (kinematics, Jacobians): computed once per geometry, handed out read-only.
+
     def base_pivots(self) -> np.ndarray:
-        """B_k, 6x3, in the base frame."""
-        return np.array(
-            [self._circle(self.base_radius, self._base_angle(k), 0.0) for k in range(6)]
-        )
+        """B_k, 6x3, in the base frame (read-only)."""
+        return _base_pivots(self)
 
     def crank_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(e1, e2, axis), each 6x3: crank plane directions and rotation axis e1 x e2."""
-        e1 = np.array(
-            [self.leg_sign(k) * np.array([-np.sin(a), np.cos(a), 0.0]) for k, a in self._angles()]
-        )
-        e2 = np.tile([0.0, 0.0, 1.0], (6, 1))
-        return e1, e2, np.cross(e1, e2)
+        """(e1, e2, axis), each 6x3: crank plane directions and rotation axis e1 x e2
+        (read-only)."""
+        return _crank_frames(self)
 
     def platform_anchors(self) -> np.ndarray:
-        """p_k, 6x3, in the platform frame."""
-        out = []
-        for k in range(6):
-            s = self.leg_sign(k)
-            angle = np.radians(120.0) * (k // 2) + s * (np.radians(60.0) - self.platform_half_angle)
-            out.append(self._circle(self.platform_radius, angle, 0.0))
-        return np.array(out)
+        """p_k, 6x3, in the platform frame (read-only)."""
+        return _platform_anchors(self)
 
     def crank_inertia_about_axis(self) -> float:
         """Uniform bar about its end, plus the hub: m a^2 / 3 + J_hub."""
@@ -127,6 +121,33 @@ class RSSGeometry:
     @staticmethod
     def _circle(radius: float, angle: float, z: float) -> np.ndarray:
         return np.array([radius * np.cos(angle), radius * np.sin(angle), z])
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+@lru_cache(maxsize=32)
+def _base_pivots(g: RSSGeometry) -> np.ndarray:
+    return _read_only(np.array([g._circle(g.base_radius, g._base_angle(k), 0.0) for k in range(6)]))
+
+
+@lru_cache(maxsize=32)
+def _crank_frames(g: RSSGeometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    e1 = np.array([g.leg_sign(k) * np.array([-np.sin(a), np.cos(a), 0.0]) for k, a in g._angles()])
+    e2 = np.tile([0.0, 0.0, 1.0], (6, 1))
+    return _read_only(e1), _read_only(e2), _read_only(np.cross(e1, e2))
+
+
+@lru_cache(maxsize=32)
+def _platform_anchors(g: RSSGeometry) -> np.ndarray:
+    out = []
+    for k in range(6):
+        s = g.leg_sign(k)
+        angle = np.radians(120.0) * (k // 2) + s * (np.radians(60.0) - g.platform_half_angle)
+        out.append(g._circle(g.platform_radius, angle, 0.0))
+    return _read_only(np.array(out))
 
 
 def _home_rod_length(g: RSSGeometry) -> float:
