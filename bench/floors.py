@@ -73,7 +73,7 @@ def master_floor_us(system: SystemStructure, steps: int, base_ns: int, repeat: i
 
 def exudyn_floor_us(unit, steps: int, dt_s: float, repeat: int) -> float | None:
     """SolveSteps of a set-up and started lockstep plant, inputs held; None if not one."""
-    stepper = getattr(unit, "_stepper", None)
+    stepper = getattr(unit, "_stepper", None) or getattr(unit, "stepper", None)
     if stepper is None:
         return None
     substeps = getattr(unit, "substeps", 1)
