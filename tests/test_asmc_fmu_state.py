@@ -34,7 +34,7 @@ def unit(built, request):
     """(StepFunction, started FmuUnit, period in ns) of one chapter-6 controller."""
     name, version = request.param
     step, path = built(name, version)
-    u = FmuUnit(name, path)
+    u = FmuUnit(name, path, feedthrough=True)  # the exported controllers: outputs after doStep
     u.setup({}, 0)
     u.start()
     yield step, u, round(float(step.default_parameters()[0]) * 1e9)
@@ -86,7 +86,7 @@ def test_serialized_state_moves_to_another_instance(unit):
     plant = FeedbackPlant(step, dt_ns / 1e9)
     _run(u, step, dt_ns, 0, N, plant)
     blob = u.serialize_state(u.save_state())
-    other = FmuUnit("copy", u.path)
+    other = FmuUnit("copy", u.path, feedthrough=True)
     try:
         other.setup({}, 0)
         other.start()
