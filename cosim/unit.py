@@ -11,6 +11,7 @@ Lifecycle (the master calls, in this order; modelled on libcosim's `slave` and m
     unit.set_inputs({port: ndarray})    initial inputs (ports not set keep their start values)
     unit.start()                        initialisation done; get_outputs() valid at start time
     repeat:
+        unit.set_parameters({...})      only if `tunable`, only on an event's `action: set`
         unit.set_inputs({...})          sample-and-hold: inputs stay until set again
         unit.do_step(t_ns, dt_ns)       advance from t to t + dt
         unit.get_outputs()              {port: ndarray}
@@ -191,6 +192,7 @@ class Unit(ABC):
     """Base class of every unit; see the module docstring for the lifecycle and failure rules."""
 
     supports_state: bool = False
+    tunable: bool = False  # set_parameters works between steps
 
     def __init__(self, name: str):
         self.name = name
@@ -220,6 +222,10 @@ class Unit(ABC):
 
     def end(self) -> None:  # noqa: B027 - optional hook
         """Release resources. Must not raise; called also after a failure."""
+
+    def set_parameters(self, values: Mapping[str, np.ndarray]) -> None:
+        """Change parameters between steps; the next step uses them (only if `tunable`)."""
+        raise NotImplementedError(f"unit {self.name!r} cannot change parameters while running")
 
     def save_state(self) -> Any:
         raise NotImplementedError(f"unit {self.name!r} cannot save its state")

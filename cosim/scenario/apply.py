@@ -16,7 +16,7 @@ import numpy as np
 
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
 from cosim.errors import PortError, ScenarioError
-from cosim.scenario.events import add_events, event_signals
+from cosim.scenario.events import add_event_actions, add_events, event_signals
 from cosim.scenario.files import PathPolicy
 from cosim.scenario.loader import load_scenario
 from cosim.scenario.partitions import check_partitions, crossing_loops, owners
@@ -67,9 +67,10 @@ def wire(scenario: Scenario, data: dict, path: Path, problems: Problems) -> Plan
         _add_unit(system, name, cfg, scenario, path.parent, problems)
         if name not in system.units:  # its problem is reported; do not repeat it per reference
             problems.broken_units.add(name)
-    add_events(system, scenario, problems)
+    actions = add_events(system, scenario, problems)
     for i, item in enumerate(scenario.connections):
         _connect(system, item, f"connections[{i}]", problems)
+    add_event_actions(system, actions, problems)
     try:
         step_order(system)
     except AlgebraicLoopError as e:

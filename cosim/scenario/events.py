@@ -10,6 +10,10 @@
       done:
         when: traj.done >= 1
         action: stop                                 # the run ends at that instant
+      heavier:
+        at: 1 s
+        action: set                                  # from that instant on:
+        set: {ref.amplitude: 0.2, plant.load: [0, 0, 5]}   # a parameter, an unconnected input
 
 Each event becomes a built-in unit of that name (cosim.units.events.EventUnit) whose latched
 outputs `raised` (0, then 1 from the raising instant on) and `at` (the raising time in s) are
@@ -20,6 +24,12 @@ across the link, so an event needs no machinery of its own and no wall clock.
 
 `action: stop` ends the run at the raising instant: it is that run's last instant (final
 state `terminated`, the event named in the manifest; see cosim.unit, early stop).
+`action: set` changes parameters of `tunable` units (the built-in signal units) or
+unconnected inputs (a connected one is set by its connection at every step) from the raising
+instant on: the unit is wrapped (cosim.units.events.SetOnEvent) and fed the event's `raised`
+through an ordinary connection, so it steps after the event, sees the change at that very
+instant, and the change crosses partitions like any value. Checked before the run: the key
+`unit.name`, the value's size, that the unit can take it.
 
 Conditions are a small expression language parsed with Python's `ast` (nothing is eval'ed):
 signals `unit.port`, components `unit.port[i]` and slices `[i:j]` (0-based, as Python),
@@ -30,6 +40,7 @@ constants by name, numbers, + - * /, norm() abs() max() min(), comparisons < <= 
 from __future__ import annotations
 
 import ast
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -39,7 +50,7 @@ from cosim.errors import CosimError
 from cosim.scenario.schema import Duration, Scenario, Value
 from cosim.scenario.strict import Problems, convert
 from cosim.system import Connection, SystemStructure
-from cosim.units.events import EventUnit, input_name
+from cosim.units.events import EventUnit, SetOnEvent, input_name
 
 
 @dataclass
@@ -50,7 +61,8 @@ class EventConfig:
     )
     period: Duration | None = None  # instants at which it is evaluated (default time.step)
     constants: dict[str, Value] = field(default_factory=dict)  # names used in `when`
-    action: str | None = None  # "stop": the run ends at the raising instant
+    action: str | None = None  # "stop": the run ends at the raising instant; "set": see `set`
+    set: dict[str, Value] = field(default_factory=dict)  # unit.parameter/input -> new value
 
 
 Env = dict[str, np.ndarray]
@@ -65,7 +77,7 @@ _BIN = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: n
 _CMP = {ast.Lt: np.less, ast.LtE: np.less_equal, ast.Gt: np.greater, ast.GtE: np.greater_equal}
 
 
-ACTIONS = (None, "stop")
+ACTIONS = (None, "stop", "set")
 
 
 class ConditionError(CosimError, ValueError):
@@ -172,8 +184,13 @@ def _index(node, size: int, text: str) -> int | slice:
     return i
 
 
-def add_events(system: SystemStructure, s: Scenario, problems: Problems) -> None:
-    """One EventUnit per event, connected to the signals its condition reads."""
+Action = tuple[str, dict, str]  # (event, its `set`, its key path)
+
+
+def add_events(system: SystemStructure, s: Scenario, problems: Problems) -> list[Action]:
+    """One EventUnit per event, connected to the signals its condition reads. Returns the
+    `action: set` events, for add_event_actions once every connection is known."""
+    actions: list[Action] = []
     sizes = {(u, p.name): p.size for u, e in system.units.items() for p in e.description.outputs}
     for name, raw in (s.events or {}).items():
         where = f"events.{name}"
@@ -206,12 +223,78 @@ def add_events(system: SystemStructure, s: Scenario, problems: Problems) -> None
         if cfg.action not in ACTIONS:
             problems.add(f"{where}.action", f"expected one of {', '.join(ACTIONS[1:])}")
             continue
+        if (cfg.action == "set") != bool(cfg.set):
+            key, text = ("set", "action set needs `set: {unit.name: value}`")
+            if cfg.set:
+                key, text = ("action", "`set` is only carried out with `action: set`")
+            problems.add(f"{where}.{key}", text)
+            continue
+        if cfg.set:
+            actions.append((name, dict(cfg.set), where))
         reads = {ref: sizes[ref] for ref in (cond.signals if cond else [])}
         unit = EventUnit(name, cond, cfg.at, reads, stop=cfg.action == "stop")
         system.add(unit, period)
         sizes.update({(name, "raised"): 1, (name, "at"): 1})  # later events may read this one
         for src, port in cond.signals if cond else []:
             system.connections.append(Connection(src, port, name, input_name(src, port)))
+    return actions
+
+
+def add_event_actions(system: SystemStructure, actions: list[Action], problems: Problems) -> None:
+    """Wrap every unit an `action: set` event changes (module docstring); after the
+    connections, so that a connected input can be refused."""
+    for event, sets, where in actions:
+        changes: dict[str, tuple[dict, dict]] = {}
+        for key, value in sets.items():
+            path = f"{where}.set.{key}"
+            found = _target(system, key, value)
+            if isinstance(found, str):
+                problems.add(path, found)
+                continue
+            unit, kind, name, array = found
+            parameters, inputs = changes.setdefault(unit, ({}, {}))
+            (inputs if kind == "input" else parameters)[name] = array
+        for unit, (parameters, inputs) in changes.items():
+            entry = system.units[unit]
+            wrapped = SetOnEvent(entry.unit, event, parameters, inputs)
+            desc = wrapped.describe()
+            system.units[unit] = dataclasses.replace(entry, unit=wrapped, description=desc)
+            system.connections.append(Connection(event, "raised", unit, wrapped.port))
+
+
+def _target(system: SystemStructure, key: str, value) -> tuple | str:
+    """(unit, 'parameter' | 'input', name, value array) for `unit.name`, or what is wrong."""
+    unit, dot, name = key.partition(".")
+    entry = system.units.get(unit)
+    if not dot or entry is None:
+        known = ", ".join(n for n, e in system.units.items() if e.description.kind != "event")
+        return f"expected unit.parameter or unit.input of a unit (units: {known})"
+    d = entry.description
+    params, inputs = [p.name for p in d.parameters], [p.name for p in d.inputs]
+    if name in params:
+        port, kind = d.parameter(name), "parameter"
+        if not entry.unit.tunable:
+            return (
+                f"unit {unit!r} ({d.kind}) cannot change its parameters while running; "
+                f"set an unconnected input instead (inputs: {', '.join(inputs) or 'none'})"
+            )
+    elif name in inputs:
+        port, kind = d.input(name), "input"
+        src = next((c for c in system.connections if c.dst == unit and c.dst_port == name), None)
+        if src is not None:
+            return (
+                f"input {key} is connected (from {src.src}.{src.src_port}), which sets it at "
+                "every step: set a parameter or an unconnected input"
+            )
+    else:
+        return (
+            f"unit {unit!r} has no parameter or input {name!r} (parameters: "
+            f"{', '.join(params) or 'none'}; inputs: {', '.join(inputs) or 'none'})"
+        )
+    try:
+        return unit, kind, name, port.coerce(list(value))
+    except ValueError as e:
+        return f"{kind} {key}: {e}"
 
 
 def event_signals(system: SystemStructure, recorded: list[tuple[str, str]]) -> list:

@@ -13,6 +13,8 @@ class BuiltinUnit(Unit):
     """Subclasses define `describe()`, `configure()` (after parameters are known) and
     `compute(t_s)` -> outputs. Parameters are float vectors, broadcast from scalars."""
 
+    tunable = True  # parameters are plain vectors: `configure` re-derives what they feed
+
     def __init__(self, name: str):
         super().__init__(name)
         self.params: dict[str, np.ndarray] = {}
@@ -22,12 +24,20 @@ class BuiltinUnit(Unit):
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
         desc = self.describe()
         self.params = {p.name: p.start_value() for p in desc.parameters}
-        for key, value in parameters.items():
-            port = desc.parameter(key)
-            self.params[key] = np.broadcast_to(np.asarray(value, float), (port.size,)).copy()
+        self._take(parameters)
         self.inputs = {p.name: p.start_value() for p in desc.inputs}
         self.configure()
         self._outputs = self.compute(start_ns / 1e9)
+
+    def set_parameters(self, values: Mapping[str, np.ndarray]) -> None:
+        self._take(values)
+        self.configure()
+
+    def _take(self, values: Mapping[str, np.ndarray]) -> None:
+        desc = self.describe()
+        for key, value in values.items():
+            port = desc.parameter(key)
+            self.params[key] = np.broadcast_to(np.asarray(value, float), (port.size,)).copy()
 
     def configure(self) -> None:  # noqa: B027 - optional hook
         """Derive whatever `compute` needs from `self.params`."""

@@ -5,6 +5,8 @@ outputs are the values AT t, from the inputs at t, so a reader at t (a `start` i
 another computer) sees the event at the very instant it was raised. Once raised it stays
 raised: an event is an instant, not a level that could chatter.
 
+SetOnEvent carries out `action: set`: it wraps the unit whose parameters or inputs change.
+
 With `stop`, the event also ends the run at the raising instant: do_step raises
 cosim.unit.StopRequested, the master finishes that instant and the run ends `terminated`
 naming this event.
@@ -15,11 +17,57 @@ the manifest.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from cosim.unit import Port, StopRequested, Unit, UnitDescription
+from cosim.units.forward import Forwarding
+
+
+class SetOnEvent(Forwarding):
+    """Wraps unit `inner`: from the step at which event `event` is seen raised (its input
+    `<event>_raised`, connected to the event), `values` replace parameters (`tunable` units)
+    or unconnected inputs of `inner`. The connection puts the event before `inner` in the step
+    order, so a step of `inner` at the raising instant already uses them, in one process and
+    across partitions alike."""
+
+    def __init__(self, inner: Unit, event: str, parameters: dict, inputs: dict):
+        super().__init__(inner)
+        self.event = event
+        self.port = input_name(event, "raised")
+        self.parameters, self.inputs = parameters, inputs
+        self.applied = False
+
+    def describe(self) -> UnitDescription:
+        d = self.inner.describe()
+        port = Port(self.port, 1, "", f"event {self.event} raised: apply its `set`")
+        return dataclasses.replace(d, inputs=(*d.inputs, port))
+
+    def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
+        self.applied = False
+        self.inner.setup(parameters, start_ns)
+
+    def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
+        values = dict(values)
+        raised = values.pop(self.port, None)
+        if values:
+            self.inner.set_inputs(values)
+        if raised is not None and raised[0] > 0.5 and not self.applied:
+            self.applied = True
+            if self.parameters:
+                self.inner.set_parameters(self.parameters)
+            if self.inputs:
+                self.inner.set_inputs(self.inputs)
+
+    def save_state(self) -> Any:
+        return self.inner.save_state(), self.applied
+
+    def restore_state(self, state: Any) -> None:
+        inner, self.applied = state
+        self.inner.restore_state(inner)
 
 
 def stop_reason(name: str, when: str | None, at_ns: int | None) -> str:

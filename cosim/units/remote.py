@@ -19,7 +19,7 @@ ProxyUnit
 ServedUnit
     Wraps a local unit; forwards every call; after each `get_outputs()` hands the crossing
     ports to the Exchange (which answers pending and future requests), and fails the step if a
-    peer was lost. Attribute reads fall through to the wrapped unit (fmu_path, raised_ns, ...).
+    peer was lost. Attribute reads fall through to the wrapped unit (cosim.units.forward).
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import numpy as np
 
 from cosim.unit import StopRequested, Unit, UnitDescription
 from cosim.units.events import stop_reason
+from cosim.units.forward import Forwarding
 
 
 class Exchange(Protocol):
@@ -159,35 +160,19 @@ class ProxyUnit(Unit):
         return out
 
 
-class ServedUnit(Unit):
+class ServedUnit(Forwarding):
     """A local unit whose outputs `ports` are read by other partitions."""
 
     def __init__(self, inner: Unit, ports: list[tuple[str, int]], exchange: Exchange):
-        super().__init__(inner.name)
-        self.inner = inner
+        super().__init__(inner)
         self.ports = ports
         self.exchange = exchange
-        self.supports_state = inner.supports_state
         self._calls = 0
         self._t = 0
-
-    def __getattr__(self, name: str) -> Any:  # fmu_path, raised_ns, ... of the real unit
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
-
-    def describe(self) -> UnitDescription:
-        return self.inner.describe()
 
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
         self._calls, self._t = 0, start_ns
         self.inner.setup(parameters, start_ns)
-
-    def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
-        self.inner.set_inputs(values)
-
-    def start(self) -> None:
-        self.inner.start()
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         self._t = t_ns
@@ -198,9 +183,6 @@ class ServedUnit(Unit):
         self.exchange.produced(self.name, self._calls, self._t, out)
         self._calls += 1
         return out
-
-    def end(self) -> None:
-        self.inner.end()
 
     def save_state(self) -> Any:
         return self.inner.save_state(), self._calls, self._t
