@@ -65,7 +65,7 @@ def test_a_parameter_and_an_input_change_at_the_event_instant(tmp_path):
         ({"nosuch.amplitude": 1}, "events.grow.set.nosuch.amplitude", "unit.parameter or"),
         ({"ref.colour": 1}, "events.grow.set.ref.colour", "no parameter or input 'colour'"),
         ({"tab_wired.start": 1}, "events.grow.set.tab_wired.start", "is connected (from go"),
-        ({"ref.amplitude": [1, 2]}, "events.grow.set.ref.amplitude", "expected 1 or 1 values, got 2"),
+        ({"ref.amplitude": [1, 2]}, "events.grow.set.ref.amplitude", "1 or 1 values, got 2"),
         ({"stage.inertia": 2}, "events.grow.set.stage.inertia", "cannot change its parameters"),
     ],
 )

@@ -87,7 +87,7 @@ class Simulation:
 
     def close(self):
         self._stop.set()
-        self._thread.join(timeout=5)
+        self._thread.join(timeout=HANG_S)
 
 
 def test_stage_behind_the_bus_tracks_and_survives_faults(cell):
