@@ -68,6 +68,7 @@ class RunResult:
     plots: list[Path] = field(default_factory=list)
     overruns: dict | None = None  # real-time pacing statistics, if paced
     skipped: list[str] = field(default_factory=list)  # analyses not made, and why
+    terminated_by: dict | None = None  # the unit that asked the run to end, when, why
 
     @property
     def real_time_factor(self) -> float:
@@ -171,6 +172,8 @@ def run_plan(
                 if execution.terminated_by is not None:
                     analysis = analysis.until(to_s(execution.terminated_by.t_ns), "early stop")
                     manifest["skipped"] = result.skipped = list(analysis.skipped)
+                    result.terminated_by = manifest["terminated_by"]
+                    result.sim_s = to_s(execution.terminated_by.t_ns - s.time.start)
                 analysis.run(csv, rf.path, manifest, result)
             except BaseException as e:  # every way out ends in a final state
                 error = e

@@ -173,8 +173,12 @@ def test_every_variable_type_keeps_its_exact_value(version):
 
 @pytest.mark.parametrize("version", BOTH)
 def test_output_timing_per_port_from_model_structure(version):
-    """integrator: x (dependencies="") is valid at t + h, du (depends on u) at t; a ramp u(t)
-    from a built-in signal: du(t) = gain u(t) at the same instant, x equals fmpy's."""
+    """integrator: x (dependencies="") is valid at t + h after doStep(t, h); du = gain u and
+    sum = x + u depend on u: read at t after u(t) is set, before the step (y(t) = f(x(t), u(t))).
+    Driven by a built-in sinusoid: x equals fmpy's; du(t) = 2.5 u(t) and sum(t) = x(t) + u(t)
+    at the same instant. (fmpy records every output after doStep(t, h) at t + h with u(t) still
+    held, so its sum at t + h is x(t + h) + u(t): a direct output one input sample late.)"""
+    from cosim.system import Connection
     from cosim.units.signals import Sinusoid
 
     path = build("integrator", version)
@@ -182,20 +186,20 @@ def test_output_timing_per_port_from_model_structure(version):
     desc = unit.describe()
     assert desc.feedthrough and desc.state_outputs == ("x",)
     system = SystemStructure()
-    src = Sinusoid("u", 1, "")
-    system.add(src, 125_000_000, parameters={"amplitude": np.array([1.0]),
-                                             "omega": np.array([2.0])})  # fmt: skip
+    params = {"amplitude": np.array([1.0]), "omega": np.array([2.0])}
+    system.add(Sinusoid("u", 1, ""), 125_000_000, parameters=params)
     system.add(unit, 125_000_000)
-    from cosim.system import Connection
-
     system.connections.append(Connection("u", "y", "int", "u"))
-    obs = collect(system, 1_000_000_000, ["u.y", "int.x", "int.du"])
-    u = np.array([r["u.y"][0] for r in obs.rows])
-    assert np.array_equal([r["int.du"][0] for r in obs.rows], 2.5 * u)  # gain from resources
+    obs = collect(system, 1_000_000_000, ["u.y", "int.x", "int.du", "int.sum"])
+    u, x, du, total = (np.array([r[s][0] for r in obs.rows]) for s in obs.signals)
     t = np.array(obs.times) / 1e9
     signal = np.array(list(zip(t, u, strict=True)), dtype=[("time", float), ("u", float)])
     ref = reference(path, 1.0, 0.125, input=signal)
-    assert np.array_equal([r["int.x"][0] for r in obs.rows], ref["x"])
+    assert np.any(np.diff(u) != 0)
+    assert np.array_equal(x, ref["x"])
+    assert np.array_equal(du, 2.5 * u)  # the gain from resources/gain.txt
+    assert np.array_equal(total, ref["x"] + u)
+    assert np.array_equal(ref["sum"][1:], ref["x"][1:] + u[:-1])  # fmpy's, one sample late
 
 
 @pytest.mark.parametrize("version", BOTH)
@@ -330,3 +334,63 @@ def test_cosim_describe_shows_an_fmus_ports_types_timing_and_rules(version, caps
     text = capsys.readouterr().out
     assert "i32_par        int32" in text and "str_par        str" in text
     assert main(["describe", "missing.fmu"]) == 2
+
+
+def test_an_fmi2_fmu_feeds_an_fmi3_fmu_element_wise_at_another_period(tmp_path):
+    """ss (FMI 2, 1/16 s) .y[2] -> int (FMI 3, 1/8 s) .u: int integrates gain * y2 sampled
+    at its own steps; recomputed from fmpy's ss results, bit for bit."""
+    ss, integ = build("statespace", 2), build("integrator", 3)
+    units = (
+        f"  ss: {{kind: fmu, path: {ss}, period: 0.0625}}\n"
+        f"  int: {{kind: fmu, path: {integ}, period: 0.125}}\n"
+    )
+    rec = run_scenario(tmp_path, units, 2.0, 0.0625, "connections:\n  - ss.y[2] -> int.u\n")
+    y2 = reference(ss, 2.0, 0.0625)["y[2]"]
+    assert np.array_equal(rec.signals["ss.y"][:, 1], y2)
+    x, h, want = 0.0, 0.125, []
+    for k in range(len(rec.time)):
+        want.append(x)
+        if k % 2 == 0:  # int steps at k / 8 s, reading y2 there
+            x = x + h * 2.5 * y2[k]
+    x_rec = rec.signals["int.x"][:, 0]
+    assert np.array_equal(x_rec[::2], np.array(want)[::2])  # at int's own instants
+    assert np.array_equal(x_rec[1::2], x_rec[0:-1:2])  # held in between
+
+
+def test_a_builtin_signal_feeds_one_element_of_an_fmu_input(tmp_path):
+    """sig.y -> ss.u[2]; u[1] keeps its initial input 0.5: equal to fmpy given the same u."""
+    ss = build("statespace", 2)
+    units = (
+        f"  ss:\n    kind: fmu\n    path: {ss}\n    inputs: {{u: [0.5, 0.0]}}\n"
+        "  sig: {kind: sinusoid, parameters: {omega: 3.0}}\n"
+    )
+    rec = run_scenario(tmp_path, units, 2.0, 0.0625, "connections:\n  - sig.y -> ss.u[2]\n")
+    u2 = rec.signals["sig.y"][:, 0]
+    names = [("time", float), ("u[1]", float), ("u[2]", float)]
+    signal = np.array([(t, 0.5, v) for t, v in zip(rec.time, u2, strict=True)], dtype=names)
+    ref = reference(ss, 2.0, 0.0625, input=signal)
+    assert np.any(u2 != 0)
+    assert np.array_equal(rec.signals["ss.y"], _column(ref, "y", 2))
+
+
+@pytest.mark.parametrize(
+    ("connections", "message"),
+    [
+        (["ss.y[1:2] -> int.u"], "size mismatch: ss.y[1:2] has 2 values, int.u expects 1"),
+        (["ss.y[3] -> int.u"], "ss.y[3]: y has 2 elements (1 .. 2)"),
+        (["int.x -> ss.u[1]", "int.du -> ss.u[1]"], "input ss.u[1] is already connected"),
+        (["int.x -> ss.u[2]", "ss.y -> ss.u"], "input ss.u is already connected"),
+        (["ss.y[0] -> int.u"], "elements count from 1"),
+    ],
+)
+def test_element_selections_are_checked_for_size_before_running(tmp_path, connections, message):
+    ss, integ = build("statespace", 2), build("integrator", 3)
+    path = tmp_path / "s.yaml"
+    lines = "".join(f"  - {c}\n" for c in connections)
+    path.write_text(
+        f"time: {{stop: 1}}\nunits:\n  ss: {{kind: fmu, path: {ss}}}\n"
+        f"  int: {{kind: fmu, path: {integ}}}\nconnections:\n{lines}"
+    )
+    with pytest.raises(ScenarioError) as err:
+        plan_scenario(path, [ss.parent.parent])
+    assert any(message in p.message for p in err.value.problems), err.value.problems
