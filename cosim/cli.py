@@ -150,6 +150,11 @@ def _run(args: argparse.Namespace) -> int:
         plan, folder = plan.variants[args.variant], folder / slug(args.variant)
     result = run_plan(plan, folder, not args.quiet, stop, args.realtime, fmt=args.format)
     print(f"results: {result.folder}/")
+    if result.terminated_by is not None:
+        by = result.terminated_by
+        print(f"terminated at t = {by['time_s']:g} s by {by['unit']}: {by['reason']}")
+        for line in result.skipped:
+            print(f"note: {line}")
     if result.overruns is not None:
         o = result.overruns
         print(

@@ -155,6 +155,9 @@ def test_an_event_with_action_stop_terminates_the_run_at_its_instant(tmp_path, c
     assert main(["run", str(path), "-o", str(out), "-q"]) == 0  # a normal end
     m = json.loads((out / "manifest.json").read_text())
     t_k = next(k * 0.01 for k in range(200) if np.sin(3 * k * 0.01) >= 0.5)  # first grid instant
+    printed = capsys.readouterr().out
+    assert f"terminated at t = {t_k:g} s by high: event high (ref.y >= 0.5)" in printed
+    assert f"simulated {t_k:g} s" in printed and "metric 'late' skipped" in printed
     assert m["status"] == "terminated"
     assert m["terminated_by"]["unit"] == "high"
     assert m["terminated_by"]["time_s"] == pytest.approx(t_k, abs=1e-12)
