@@ -46,6 +46,19 @@ def reference(path, stop: float, step: float, **kw):
     return fmpy.simulate_fmu(str(path), step_size=step, output_interval=step, stop_time=stop, **kw)
 
 
+def rewritten(path, folder, xml=lambda x: x, drop: str | None = None):
+    """A copy of FMU `path` in `folder` with its modelDescription passed through `xml` and
+    the entries under `drop` left out."""
+    out = folder / path.name
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(out, "w") as zout:
+        for info in zin.infolist():
+            if drop and info.filename.startswith(drop):
+                continue
+            data = zin.read(info)
+            zout.writestr(info, xml(data) if info.filename == "modelDescription.xml" else data)
+    return out
+
+
 def _column(ref, name: str, size: int) -> np.ndarray:
     """fmpy's result for a port: the array variable (FMI 3) or its scalars `y[1]` .. (FMI 2)."""
     if name in ref.dtype.names:
@@ -218,11 +231,7 @@ def test_fmu_log_messages_reach_the_run_log_with_category_and_status(version, ca
 @pytest.mark.parametrize("version", BOTH)
 def test_an_fmu_missing_its_resources_fails_at_setup_with_its_message(version, tmp_path):
     path = build("integrator", version)
-    bare = tmp_path / path.name
-    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(bare, "w") as zout:
-        for info in zin.infolist():
-            if not info.filename.startswith("resources/"):
-                zout.writestr(info, zin.read(info))
+    bare = rewritten(path, tmp_path, drop="resources/")
     unit = FmuUnit("int", bare)
     with pytest.raises(
         FmiCallError, match=r"Instantiate.*cannot read the gain from .*resources/gain.txt"
@@ -414,13 +423,11 @@ def test_a_typed_port_crossing_computers_is_refused_before_running(tmp_path):
 
 def test_an_fmi3_instantiation_token_mismatch_fails_at_setup_naming_the_call(tmp_path):
     path = build("dahlquist", 3)
-    bad = tmp_path / path.name
-    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(bad, "w") as zout:
-        for info in zin.infolist():
-            data = zin.read(info)
-            if info.filename == "modelDescription.xml":
-                data = re.sub(rb'instantiationToken="[^"]+"', b'instantiationToken="{0}"', data)
-            zout.writestr(info, data)
+    bad = rewritten(
+        path,
+        tmp_path,
+        lambda xml: re.sub(rb'instantiationToken="[^"]+"', b'instantiationToken="{0}"', xml),
+    )
     with pytest.raises(
         FmiCallError, match="fmi3InstantiateCoSimulation returned fmi3Error: .*mismatch"
     ):
@@ -431,14 +438,8 @@ def test_an_fmu_without_variable_steps_is_never_given_a_shorter_last_step(tmp_pa
     """canHandleVariableCommunicationStepSize="false": a run its period does not divide is
     refused before it starts (the master would otherwise shorten the last step)."""
     path = build("dahlquist", 2)
-    fixed = tmp_path / path.name
-    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(fixed, "w") as zout:
-        for info in zin.infolist():
-            data = zin.read(info)
-            if info.filename == "modelDescription.xml":
-                data = data.replace(b'canHandleVariableCommunicationStepSize="true"',
-                                    b'canHandleVariableCommunicationStepSize="false"')  # fmt: skip
-            zout.writestr(info, data)
+    flag = b'canHandleVariableCommunicationStepSize="'
+    fixed = rewritten(path, tmp_path, lambda xml: xml.replace(flag + b'true"', flag + b'false"'))
     assert FmuUnit("d", fixed).describe().fixed_step
     assert not FmuUnit("d", path).describe().fixed_step
     system = SystemStructure()
