@@ -39,7 +39,7 @@ from cosim.errors import CosimError, LinkError, RunStopped
 from cosim.execution import Execution
 from cosim.observers.progress import Progress
 from cosim.observers.recorder import Recorder, make_recorder
-from cosim.results_folder import ResultsFolder, write_json
+from cosim.results_folder import InsideFolder, ResultsFolder, write_json
 from cosim.scenario.apply import Plan
 from cosim.time import to_s
 from cosim.units.fmi_calls import LOGGER as FMU_LOGGER
@@ -71,6 +71,7 @@ class RunResult:
     plots: list[Path] = field(default_factory=list)
     overruns: dict | None = None  # real-time pacing statistics, if paced
     skipped: list[str] = field(default_factory=list)  # analyses not made, and why
+    terminated_by: dict | None = None  # the unit that asked the run to end, when, why
 
     @property
     def real_time_factor(self) -> float:
@@ -149,6 +150,8 @@ def run_plan(
     realtime: float | None = None,
     note: Callable[[str], None] = _stderr,
     fmt: str | None = None,
+    label: str | None = None,
+    inside: bool = False,
 ) -> RunResult:
     """Run `plan` into `folder` (fresh, swapped in at the end; the one it replaces is kept as
     `<folder>.prev`). On a failure the CSV and the manifest stay and the error is raised;
@@ -156,13 +159,15 @@ def run_plan(
 
     `realtime` paces the run to the wall clock at that factor (1.0 = real time) and records
     overrun statistics in the manifest; the numbers are the same as without pacing. `fmt`
-    ('csv', 'npy') overrides the scenario's `record.format`."""
+    ('csv', 'npy') overrides the scenario's `record.format`. `label` starts the progress lines
+    (default `[name] `). `inside`: the folder lies in one a comparison owns (InsideFolder: no
+    lock or `.prev` of its own), and progress lines are never overwritten in place."""
     s = plan.scenario
     stop = stop_ns if stop_ns is not None else s.time.stop
     analysis = preflight(plan, stop)  # what validate checks, before anything is written
     observers: list = []
     if progress:
-        observers.append(Progress(label=f"[{s.name}] "))
+        observers.append(Progress(label=label or f"[{s.name}] ", inline=not inside))
     pacer = None
     if realtime is not None:
         from cosim.observers.pacer import RealTimePacer
@@ -171,7 +176,8 @@ def run_plan(
         observers.append(pacer)
     for line in analysis.skipped:
         note(f"note: {line}")
-    rf = ResultsFolder(folder, note)
+    rf: ResultsFolder | InsideFolder
+    rf = InsideFolder(folder) if inside else ResultsFolder(folder, note)
     recorder = make_recorder(fmt or s.record.format, rf.path, plan.record, plan.record_period_ns)
     csv = recorder.path
     execution = Execution(plan.system, s.time.start, stop, [recorder, *observers])
@@ -195,6 +201,8 @@ def run_plan(
                 if execution.terminated_by is not None:
                     analysis = analysis.until(to_s(execution.terminated_by.t_ns), "early stop")
                     manifest["skipped"] = result.skipped = list(analysis.skipped)
+                    result.terminated_by = manifest["terminated_by"]
+                    result.sim_s = to_s(execution.terminated_by.t_ns - s.time.start)
                 analysis.run(csv, rf.path, manifest, result)
             except BaseException as e:  # every way out ends in a final state
                 error = e
