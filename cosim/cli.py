@@ -210,7 +210,7 @@ def _export(args: argparse.Namespace) -> int:
 
 def _list(args: argparse.Namespace) -> int:
     from controllers import registry
-    from cosim.units.kinds import KINDS
+    from cosim.units.kinds import KINDS, NO_KINDS
 
     print("controllers (cosim export NAME; scenario kind: controller):")
     available = registry.available()
@@ -220,6 +220,8 @@ def _list(args: argparse.Namespace) -> int:
     print("unit kinds (scenario units.<name>.kind):")
     for name, kind in KINDS.items():
         print(f"  {name:15s} {kind.summary}")
+    if not KINDS:
+        print(f"  none: {NO_KINDS}")
     return EXIT_OK
 
 

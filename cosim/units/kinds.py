@@ -19,6 +19,11 @@ __all__ = ["KINDS", "KindError", "kind_names", "load_kind", "owners_of_key"]
 
 
 _FOUND: dict[tuple[str, ...], dict[str, EntryPoint]] = {}
+NO_KINDS = (
+    f"no unit kinds are registered in this Python environment (entry points "
+    f"{ENTRY_POINT_GROUP!r}; the sources are importable but not installed, or installed before "
+    "the kinds were entry points): run `make setup` or `pip install -e .` in the repository"
+)
 
 
 def _entry_points() -> dict[str, EntryPoint]:
@@ -41,6 +46,8 @@ def load_kind(name: str) -> UnitKind:
     ep = _entry_points().get(name)
     if ep is None:
         known = ", ".join(kind_names())
+        if not known:
+            raise KindError("kind", f"unknown kind {name!r}: {NO_KINDS}")
         raise KindError("kind", f"unknown kind {name!r}; expected one of: {known}")
     kind = ep.load()
     if not isinstance(kind, UnitKind):
