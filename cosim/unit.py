@@ -26,9 +26,11 @@ Initialisation (what the master guarantees before the first step; libcosim does 
     setup() and the initial inputs of every unit first; then connected outputs propagate in
     dependency order: a unit without feedthrough must report its initial outputs after setup()
     (they depend on its state only) and every reader gets them; feedthrough units get their
-    connected inputs and start, in topological order, passing their outputs on to feedthrough
-    readers; units without feedthrough start last, from their own initial inputs for what
-    feedthrough units feed them (those outputs are first valid after the step at the start).
+    connected inputs and start, in topological order, passing their outputs on to their
+    readers; units without feedthrough start last, with every connected input at its value at
+    the start time. So a feedthrough unit's outputs must be valid when start() returns,
+    computed from the inputs it was given (an FMU computes them in initialisation mode;
+    a unit whose outputs only a step can compute breaks its readers' start).
 
 The stop: at the stop instant the feedthrough units due then step (their outputs AT the stop);
 a unit without feedthrough never steps past the stop: if its period does not divide the run

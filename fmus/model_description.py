@@ -6,7 +6,9 @@ structured naming convention (`tau[1]` ... `tau[6]`); ports of size 1 keep their
 
 Causality and variability:
 - inputs: input, continuous (sampled by the FMU at t_k = k * dt);
-- outputs: output, discrete, initial exact (they change only at samples, eq. hold between);
+- outputs: output, discrete, initial calculated (they change only at samples and hold between;
+  at initialisation the FMU computes them from the inputs set and the initial state, so they
+  are listed as initial unknowns and carry no start value);
 - parameters: parameter, initial exact; `dt` is fixed (it defines the sample grid), the others
   tunable (a new value takes effect at the next sample).
 
@@ -191,12 +193,13 @@ def model_description_xml(step: StepFunction, fmi_version: int, sources: list[st
     lines += ["  </ModelVariables>", "  <ModelStructure>"]
     outputs = [v for v in vs if v.causality == "output"]
     if fmi_version == 2:
-        lines.append("    <Outputs>")
         # FMI 2: index is the 1-based position in ModelVariables.
-        lines += [f'      <Unknown index="{v.value_reference + 1}"/>' for v in outputs]
-        lines.append("    </Outputs>")
+        unknowns = [f'      <Unknown index="{v.value_reference + 1}"/>' for v in outputs]
+        lines += ["    <Outputs>", *unknowns, "    </Outputs>"]
+        lines += ["    <InitialUnknowns>", *unknowns, "    </InitialUnknowns>"]
     else:
         lines += [f'    <Output valueReference="{v.value_reference}"/>' for v in outputs]
+        lines += [f'    <InitialUnknown valueReference="{v.value_reference}"/>' for v in outputs]
     lines += ["  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
 
@@ -205,15 +208,18 @@ def _variables_xml(vs: list[Variable], fmi_version: int, time_vr: int) -> list[s
     lines = []
     for v in vs:
         unit = f" unit={quoteattr(v.unit)}" if v.unit else ""
-        initial = "" if v.causality == "input" else ' initial="exact"'
+        initial = {"input": "", "output": ' initial="calculated"'}.get(
+            v.causality, ' initial="exact"'
+        )
+        start = "" if v.causality == "output" else f' start="{_num(v.start)}"'
         if fmi_version == 2:
             lines += [
                 f"    <ScalarVariable {_var_attrs(v)}{initial}>",
-                f'      <Real start="{_num(v.start)}"{unit}/>',
+                f"      <Real{start}{unit}/>",
                 "    </ScalarVariable>",
             ]
         else:
-            lines.append(f'    <Float64 {_var_attrs(v)}{initial} start="{_num(v.start)}"{unit}/>')
+            lines.append(f"    <Float64 {_var_attrs(v)}{initial}{start}{unit}/>")
     if fmi_version == 3:
         # FMI 2 leaves `time` out: it is optional there and FMI Library rejects it without start.
         lines.append(

@@ -229,8 +229,9 @@ class ParallelRobotUnit(Unit):
         sg = par["stage_gains"]
         self.stage_pid = JointPid(sg[:1], sg[1:2], sg[2:3], np.zeros(1))
         self._outputs = self._compute_outputs()
-        theta0 = self._q[CRANKS]
-        self.command = theta0.copy() if self.input_mode == "position" else np.zeros(6)
+        # inputs not set before start() keep their declared start values (cosim.unit); the
+        # master sets connected ones to their values at the start time before start()
+        self.command = desc.input(self._command_name).start_value()
         self.stage_command = np.array([stage0])
         self.time_s = to_s(start_ns)
         self.stepper = LockstepSolver(self.model.mbs, self.lockstep)

@@ -231,33 +231,56 @@ def _vr_values(unit: FmuUnit, vr: int, value: float):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_master_reports_an_fmu_failure_as_unit_error(built, version):
-    """An FMI error inside a run stops the master with UnitError(unit, time, FMI call)."""
+    """An FMI error inside a run stops the master with UnitError(unit, time, FMI call): a NaN
+    reaching the controller at 3 ms fails fmiDoStep there; a NaN initial input fails already
+    at the end of initialisation (the FMU computes its outputs there), before any step."""
     execution = pytest.importorskip("cosim.execution")
+    from mock_units import MockUnit
+
     from cosim.errors import UnitError
     from cosim.system import SystemStructure
 
     _, path = built("test_pi", version)
     system = SystemStructure()
-    system.add(FmuUnit("pi", path), DT_NS, initial_inputs={"e": np.array([np.nan, 0.0])})
+    nan_from_3ms = MockUnit(
+        "src", outputs={"y": 2}, fn=lambda t, u: {"y": [0.0 if t < 3e-3 else np.nan, 0.0]}
+    )
+    system.add(nan_from_3ms, DT_NS)
+    system.add(FmuUnit("pi", path), DT_NS)
+    system.connect("src", "y", "pi", "e")
     run = execution.Execution(system, 0, 10 * DT_NS)
     with pytest.raises(UnitError, match=f"fmi{version}DoStep returned fmi{version}Error") as info:
+        run.run()
+    assert info.value.unit == "pi" and info.value.time_s == 0.003
+
+    system = SystemStructure()
+    system.add(FmuUnit("pi", path), DT_NS, initial_inputs={"e": np.array([np.nan, 0.0])})
+    run = execution.Execution(system, 0, 10 * DT_NS)
+    exit_init = f"fmi{version}ExitInitializationMode returned fmi{version}Error"
+    with pytest.raises(UnitError, match=exit_init + ".*non-finite output") as info:
         run.run()
     assert info.value.unit == "pi" and info.value.time_s == 0.0
 
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_start_time_off_grid_fires_the_next_grid_sample(built, version):
-    """Started at 2.5 ms, the first sample is t_3 = 3 ms, fired by doStep(2.5 ms, 1 ms)."""
+    """Started at 2.5 ms, the first sample is t_3 = 3 ms, fired by doStep(2.5 ms, 1 ms); until
+    then the outputs hold those computed at initialisation (the state has not advanced)."""
     step, path = built("test_pi", version)
     unit = FmuUnit("pi", path, start_values={"e": [0.1, 0.2]})
+    e, p = np.array([0.1, 0.2]), step.default_parameters()
+    y0, xi1 = step.evaluate(e, np.zeros(2), p)
+    y1, _ = step.evaluate(e, xi1, p)
     try:
         unit.setup({}, 2_500_000)
         unit.start()
+        assert np.array_equal(unit.get_outputs()["tau"], y0)
         unit.do_step(2_500_000, DT_NS // 4)  # [2.5, 2.75) ms: no sample
-        assert np.array_equal(unit.get_outputs()["tau"], np.zeros(2))
+        assert np.array_equal(unit.get_outputs()["tau"], y0)
         unit.do_step(2_750_000, DT_NS)  # [2.75, 3.75) ms: t_3
-        y, _ = step.evaluate(np.array([0.1, 0.2]), np.zeros(2), step.default_parameters())
-        assert np.array_equal(unit.get_outputs()["tau"], y)
+        assert np.array_equal(unit.get_outputs()["tau"], y0)
+        unit.do_step(3_750_000, DT_NS)  # [3.75, 4.75) ms: t_4, from the state after t_3
+        assert np.array_equal(unit.get_outputs()["tau"], y1) and not np.array_equal(y1, y0)
     finally:
         unit.end()
 

@@ -83,10 +83,10 @@ def test_initial_values_propagate_before_start_in_dependency_order():
         source (y = 5 + t) --> ctrl (feedthrough) --> sink (feedthrough)
         plant (no feedthrough, y = 7 at start) --^
 
-    Before any step, start() of each feedthrough unit sees its connected inputs at the start
-    time: the source's value, the plant's initial output, the controller's output after its
-    start (the mock computes it from the inputs it started with). The plant starts from its
-    own start value: a feedthrough output is first valid after the step at the start time.
+    Before any step, start() of each unit sees its connected inputs at the start time: the
+    source's value, the plant's initial output, the controller's output after its start (the
+    mock computes it from the inputs it started with, as an FMU does in initialisation mode);
+    the plant, started last, gets the controller's start-time output too.
     """
     src = MockUnit("source", fn=lambda t, u: {"y": np.array([5.0 + t])})
     plant = MockUnit("plant", inputs={"u": 1}, feedthrough=False, fn=lambda t, u: {"y": [7.0]})
@@ -105,7 +105,7 @@ def test_initial_values_propagate_before_start_in_dependency_order():
     assert plant.started_with is not None
     assert sink.started_with["u"][0] == 5.002 + 70.0
     assert sink.log[0][2]["u"][0] == 5.002 + 70.0  # the first step agrees with the start
-    assert plant.started_with["u"][0] == 0.0 and plant.log[0][2]["u"][0] == 5.002 + 70.0
+    assert plant.started_with["u"][0] == plant.log[0][2]["u"][0] == 5.002 + 70.0
 
 
 def test_a_plant_whose_period_does_not_divide_the_run_ends_its_last_step_at_the_stop(tmp_path):

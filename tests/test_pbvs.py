@@ -53,3 +53,19 @@ def test_transformer_realises_the_controller_force_on_the_plant(smc_run):
     np.testing.assert_allclose(
         late.signal("ctrl.tau"), late.signal("transformer.tau"), rtol=0.05, atol=0.5
     )
+
+
+def test_the_robot_starts_from_the_transformer_command_at_the_start(tmp_path):
+    """No start-up kick: the master hands the robot the transformer's theta_d at the start
+    time before the robot starts (the FMU computes it in initialisation mode; it is the
+    preload-matching command, a few urad from the cranks). In 3 ms the cranks move less than
+    1 urad; from an FMU's placeholder outputs (zeros) crank 1 moved 14 mrad in the first ms."""
+    plan = plan_scenario(SCENARIOS / "pbvs_base.yaml")
+    plan.record = [("robot", "theta"), ("transformer", "theta_d")]
+    plan.scenario.metrics, plan.scenario.plots = {}, {}  # they read signals not recorded here
+    plan.record_period_ns = parse_duration("1 ms")
+    result = run_plan(plan, tmp_path / "out", False, parse_duration("3 ms"))
+    rec = read_csv(result.csv)
+    theta, command = rec.signal("robot.theta"), rec.signal("transformer.theta_d")
+    assert 1e-6 < np.max(np.abs(command[0] - theta[0])) < 1e-4  # a real command, not a hold
+    assert np.max(np.abs(theta - theta[0])) < 1e-6

@@ -13,12 +13,11 @@ Initialisation propagates initial values in dependency order before the first st
 does so before `start_simulation`): units without feedthrough report their initial outputs
 after setup (their state: valid at the start by definition) and every reader gets them; then
 feedthrough units get their connected inputs and start, in topological order, and pass their
-outputs on to feedthrough readers. A unit without feedthrough does not get a feedthrough
-unit's output before its own start: that output is first computed by the step at the start
-time (before it, an FMU reports placeholders), and a plant would integrate from it (its
-initial acceleration); it starts from its initial inputs and sees the value at its first step.
-A source that has not started when a reader does (a `delay` back up the order) leaves the
-start value.
+outputs (valid at the start time once started: the exported FMUs compute them in
+initialisation mode) on to their readers; units without feedthrough start last, with every
+connected input at its start-time value, so a plant's initial acceleration comes from the
+command valid at the start. A source that has not started when a reader does (a `delay` back
+up the order) leaves the start value.
 
 At the stop instant only feedthrough units due then step (their values AT the stop). A unit
 without feedthrough never steps past the stop: when its period does not divide the run, its
@@ -156,11 +155,7 @@ class GaussSeidel(Algorithm):
 
     def _start(self, slot: _Slot, known: set[str]) -> None:
         unit = slot.entry.unit
-        values = {
-            dst: src.outputs[port]
-            for dst, src, port, _ in slot.sources
-            if src.name in known and (slot.feedthrough or not src.feedthrough)
-        }
+        values = {dst: src.outputs[port] for dst, src, port, _ in slot.sources if src.name in known}
         if values:
             unit.set_inputs(values)
         unit.start()

@@ -42,6 +42,7 @@ struct afp_instance {
     double y_next[AFP_ALLOC_N(AFP_N_Y)];
     double xi_next[AFP_ALLOC_N(AFP_N_X)];
     int mem;
+    int outputs_stale; /* initialization mode: inputs or parameters set since outputs computed */
 };
 
 /* Serialized layout after the header: time, k, v[AFP_N_V], xi[AFP_N_X]. */
@@ -127,6 +128,9 @@ void afp_reset(afp_instance *inst) {
     inst->mode = MODE_INSTANTIATED;
 }
 
+static afp_status evaluate(afp_instance *inst, const char *when);
+static afp_status initial_outputs(afp_instance *inst);
+
 afp_status afp_enter_initialization(afp_instance *inst, double start_time) {
     if (inst->mode != MODE_INSTANTIATED) {
         afp_log(inst, AFP_ERROR, "enter initialization mode: only allowed once after instantiate/reset");
@@ -134,6 +138,7 @@ afp_status afp_enter_initialization(afp_instance *inst, double start_time) {
     }
     inst->time = start_time;
     inst->mode = MODE_INIT;
+    inst->outputs_stale = 1;
     return AFP_OK;
 }
 
@@ -145,6 +150,10 @@ afp_status afp_exit_initialization(afp_instance *inst) {
     }
     if (!(dt > 0.0) || !isfinite(dt)) {
         afp_log(inst, AFP_ERROR, "parameter dt = %g must be a finite positive sample period", dt);
+        inst->mode = MODE_BROKEN;
+        return AFP_ERROR;
+    }
+    if (initial_outputs(inst) != AFP_OK) {
         inst->mode = MODE_BROKEN;
         return AFP_ERROR;
     }
@@ -161,6 +170,8 @@ afp_status afp_terminate(afp_instance *inst) {
 
 afp_status afp_get(afp_instance *inst, const unsigned int vr[], size_t n, double values[]) {
     for (size_t i = 0; i < n; ++i) {
+        if (vr[i] >= AFP_N_U && vr[i] < AFP_N_U + AFP_N_Y && initial_outputs(inst) != AFP_OK)
+            return AFP_ERROR;
         if (vr[i] < AFP_N_V) {
             values[i] = inst->v[vr[i]];
         } else if (vr[i] == AFP_VR_TIME) {
@@ -189,35 +200,54 @@ afp_status afp_set(afp_instance *inst, const unsigned int vr[], size_t n, const 
             return AFP_ERROR;
         }
         inst->v[vr[i]] = values[i];
+        inst->outputs_stale = 1;
     }
     return AFP_OK;
 }
 
-/* One sample: (y, xi) = step(u, xi, p); commits only if every value is finite. */
-static afp_status fire_sample(afp_instance *inst) {
+/* (y_next, xi_next) = step(u, xi, p); AFP_OK only if every value is finite. */
+static afp_status evaluate(afp_instance *inst, const char *when) {
     inst->arg[0] = inst->v;
     inst->arg[1] = inst->xi;
     inst->arg[2] = inst->v + AFP_N_U + AFP_N_Y;
     inst->res[0] = inst->y_next;
     inst->res[1] = inst->xi_next;
     if (AFP_STEP(inst->arg, inst->res, inst->iw, inst->w, inst->mem) != 0) {
-        afp_log(inst, AFP_ERROR, "step function failed at sample k = %lld", inst->k);
+        afp_log(inst, AFP_ERROR, "step function failed %s", when);
         return AFP_ERROR;
     }
     for (int i = 0; i < AFP_N_Y; ++i) {
         if (!isfinite(inst->y_next[i])) {
-            afp_log(inst, AFP_ERROR, "non-finite output %s = %g at sample k = %lld (t = %.17g)",
-                    AFP_NAMES[AFP_N_U + i], inst->y_next[i], inst->k, inst->time);
+            afp_log(inst, AFP_ERROR, "non-finite output %s = %g %s (t = %.17g)",
+                    AFP_NAMES[AFP_N_U + i], inst->y_next[i], when, inst->time);
             return AFP_ERROR;
         }
     }
     for (int i = 0; i < AFP_N_X; ++i) {
         if (!isfinite(inst->xi_next[i])) {
-            afp_log(inst, AFP_ERROR, "non-finite internal state xi[%d] at sample k = %lld", i,
-                    inst->k);
+            afp_log(inst, AFP_ERROR, "non-finite internal state xi[%d] %s", i, when);
             return AFP_ERROR;
         }
     }
+    return AFP_OK;
+}
+
+/* Initialization mode: the outputs valid at the start time are those of a sample there, from
+ * the inputs and parameters set so far and the initial state; the state does not advance (the
+ * first doStep fires that sample and commits it). Computed when first read after a change. */
+static afp_status initial_outputs(afp_instance *inst) {
+    if (inst->mode != MODE_INIT || !inst->outputs_stale) return AFP_OK;
+    if (evaluate(inst, "at initialization") != AFP_OK) return AFP_ERROR;
+    memcpy(inst->v + AFP_N_U, inst->y_next, AFP_N_Y * sizeof(double));
+    inst->outputs_stale = 0;
+    return AFP_OK;
+}
+
+/* One sample: (y, xi) = step(u, xi, p); commits only if every value is finite. */
+static afp_status fire_sample(afp_instance *inst) {
+    char when[64];
+    snprintf(when, sizeof when, "at sample k = %lld", inst->k);
+    if (evaluate(inst, when) != AFP_OK) return AFP_ERROR;
     memcpy(inst->v + AFP_N_U, inst->y_next, AFP_N_Y * sizeof(double));
     memcpy(inst->xi, inst->xi_next, AFP_N_X * sizeof(double));
     return AFP_OK;

@@ -18,6 +18,12 @@
  * (y, xi) = step(u, xi, p) with the inputs currently set. With h == dt every do_step fires
  * exactly one sample, computed from the inputs at t.
  *
+ * Initialization: outputs are valid from initialization mode on. Read in initialization mode
+ * (after inputs or parameters were set) and at exit of initialization mode, they are computed
+ * as by a sample at the start time from the inputs set and the initial state, which does not
+ * advance; the first doStep fires that sample (the same values for the same inputs) and
+ * commits the state.
+ *
  * Status values are those of fmi2Status and fmi3Status (OK, Warning, Discard, Error, Fatal).
  */
 #ifndef AFP_CORE_H
