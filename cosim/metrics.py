@@ -13,12 +13,14 @@ thesis reports "after convergence" (Table 5.1).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from cosim.analysis_specs import STAT_NAMES, MetricSpec, check_metric
 from cosim.recording import Recording, difference
+
+__all__ = ["STATS", "MetricSpec", "check_metric", "compute_metric", "compute_metrics"]
 
 STATS: dict[str, Callable[[np.ndarray], float]] = {
     "mae": lambda e: float(np.mean(np.abs(e))),
@@ -28,25 +30,7 @@ STATS: dict[str, Callable[[np.ndarray], float]] = {
     "mean": lambda e: float(np.mean(e)),
     "std": lambda e: float(np.std(e)),  # population std (ddof=0), consistent with RMS
 }
-
-
-@dataclass(frozen=True)
-class MetricSpec:
-    """One metric: statistics of `signal` (or `signal - minus`) per component over a window."""
-
-    name: str  # key in metrics.json, e.g. "joint_tracking"
-    signal: str  # "unit.port"
-    minus: str | None = None  # metric of signal - minus (e.g. ref.q_d - robot.q)
-    start: float = 0.0  # window start in seconds (inclusive)
-    stop: float | None = None  # window stop in seconds (inclusive); None = to the end
-    stats: tuple[str, ...] = ("mae", "rmse")  # any of STATS
-    scale: float = 1.0  # multiply before reporting (1e3: m -> mm, rad -> 1e-3 rad)
-    unit: str = ""  # label of the scaled unit, e.g. "1e-3 rad", "mm"
-    labels: tuple[str, ...] = ()  # per reported component ("Joint 1", ...); default "1".."n"
-    wrap_angles: tuple[int, ...] = ()  # 0-based components wrapped to [-pi, pi) after subtraction
-    components: tuple[int, ...] = ()  # 0-based components to report; () = all
-    scales: tuple[float, ...] = ()  # per reported component, overrides `scale` (pose: mm, mrad)
-    units: tuple[str, ...] = ()  # per reported component, overrides `unit`
+assert tuple(STATS) == STAT_NAMES, "every statistic of the schema (analysis_specs.Stat) is here"
 
 
 def wrap_to_pi(values: np.ndarray) -> np.ndarray:
@@ -65,42 +49,6 @@ def error_signal(
             raise ValueError(f"wrap_angles index {i} out of range for {signal!r} (size {size})")
         values[:, i] = wrap_to_pi(values[:, i])
     return values
-
-
-def check_metric(spec: MetricSpec, sizes: Mapping[str, int]) -> list[tuple[str, str]]:
-    """Everything wrong with a metric's settings as (field, message), given the size of each
-    signal it reads. The one check: the scenario pre-flight and compute_metric both use it."""
-    out: list[tuple[str, str]] = []
-    unknown = [s for s in spec.stats if s not in STATS]
-    if unknown or not spec.stats:
-        out.append(("stats", f"unknown stats {unknown} (known: {list(STATS)})"))
-    if spec.stop is not None and spec.stop < spec.start:
-        out.append(("window", f"stop {spec.stop:g} s is before start {spec.start:g} s"))
-    size = sizes.get(spec.signal)
-    if size is None:
-        return out + [
-            ("signal", f"unknown signal {spec.signal!r} (recorded: {', '.join(sizes) or 'none'})")
-        ]
-    if spec.minus:
-        other = sizes.get(spec.minus)
-        if other is None:
-            return out + [
-                ("minus", f"unknown signal {spec.minus!r} (recorded: {', '.join(sizes) or 'none'})")
-            ]
-        if other != size:
-            message = f"{spec.signal!r} has {size} components, {spec.minus!r} has {other}"
-            return out + [("minus", f"size mismatch: {message}")]
-    for key, indices in (("wrap_angles", spec.wrap_angles), ("components", spec.components)):
-        bad = [i for i in indices if not 0 <= i < size]
-        if bad:
-            out.append((key, f"index {bad[0]} out of range 0..{size - 1} of {spec.signal!r}"))
-    n = len(spec.components) or size
-    for key, values in (("labels", spec.labels), ("scales", spec.scales), ("units", spec.units)):
-        if values and len(values) != n:
-            out.append((key, f"{len(values)} {key} for {n} reported components"))
-    if spec.labels and len(set(spec.labels)) != len(spec.labels):
-        out.append(("labels", f"labels must be distinct, got {list(spec.labels)}"))
-    return out
 
 
 def _finite(value: float) -> float | None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -23,6 +22,7 @@ import numpy as np  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from cosim.analysis_specs import PlotSpec, check_plot  # noqa: E402
 from cosim.metrics import wrap_to_pi  # noqa: E402
 from cosim.recording import Recording  # noqa: E402
 from cosim.results_folder import child  # noqa: E402
@@ -33,72 +33,12 @@ ROW_HEIGHT_IN = 1.9
 LINE_STYLES = ("-", "--", "-.", ":")  # lines stay distinguishable when printed in grey
 
 
-@dataclass(frozen=True)
-class PlotSpec:
-    """One figure: signals (or differences) per component over a time window."""
-
-    name: str  # file stem -> <name>.png
-    signals: tuple[str, ...]  # each "unit.port" or "unit.port - unit.port" (difference)
-    title: str = ""
-    ylabel: str = ""  # y axis label with unit, e.g. "Error (1e-3 rad)"
-    start: float = 0.0  # seconds (inclusive)
-    stop: float | None = None  # seconds (inclusive); None = to the end
-    scale: float = 1.0  # multiply values before plotting
-    labels: tuple[str, ...] = ()  # per component subplot titles; default "Component i"
-    legend: tuple[str, ...] = ()  # per signal legend entries; default the signal text
-    wrap_angles: tuple[int, ...] = ()  # 0-based components wrapped to [-pi, pi) (differences)
-    components: tuple[int, ...] = ()  # 0-based components to draw; () = all
-    scales: tuple[float, ...] = ()  # per drawn component, overrides `scale` (pose: mm, mrad)
-    ylabels: tuple[str, ...] = ()  # per drawn component, overrides `ylabel`
-
-
 def grid_shape(n: int) -> tuple[int, int]:
     """(rows, columns): up to 3 components stacked, more in two columns (6 -> 3 x 2)."""
     if n < 1:
         raise ValueError("a plot needs at least one component")
     cols = 1 if n <= 3 else 2
     return math.ceil(n / cols), cols
-
-
-def check_plot(spec: PlotSpec, sizes: Mapping[str, int]) -> list[tuple[str, str]]:
-    """Everything wrong with a plot's settings as (field, message), given the size of each
-    recorded signal. The one check: the scenario pre-flight and the drawing both use it."""
-    if not spec.signals:
-        return [("signals", "a plot needs at least one signal")]
-    out: list[tuple[str, str]] = []
-    if spec.stop is not None and spec.stop < spec.start:
-        out.append(("window", f"stop {spec.stop:g} s is before start {spec.start:g} s"))
-    found: list[tuple[str, int]] = []
-    for text in spec.signals:
-        parts = [p.strip() for p in text.split(" - ")]
-        missing = [p for p in parts if p not in sizes]
-        if missing:
-            recorded = ", ".join(sizes) or "none"
-            out.append(("signals", f"unknown signal {missing[0]!r} (recorded: {recorded})"))
-            continue
-        if len({sizes[p] for p in parts}) != 1:
-            out.append(("signals", f"size mismatch in {text!r}"))
-            continue
-        found.append((text, sizes[parts[0]]))
-    if len({n for _, n in found}) > 1:
-        (a, na), (b, nb) = found[0], next(f for f in found if f[1] != found[0][1])
-        out.append(("signals", f"size mismatch: {a!r} has {na} components, {b!r} has {nb}"))
-    if not found or out:
-        return out
-    size = found[0][1]
-    for key, indices in (("wrap_angles", spec.wrap_angles), ("components", spec.components)):
-        bad = [i for i in indices if not 0 <= i < size]
-        if bad:
-            out.append((key, f"index {bad[0]} out of range 0..{size - 1}"))
-    n = len(spec.components) or size
-    for key, values in (("labels", spec.labels), ("scales", spec.scales)):
-        if values and len(values) != n:
-            out.append((key, f"{len(values)} {key} for {n} components"))
-    if spec.ylabels and len(spec.ylabels) != n:
-        out.append(("ylabels", f"{len(spec.ylabels)} ylabels for {n} components"))
-    if spec.legend and len(spec.legend) != len(spec.signals):
-        out.append(("legend", f"{len(spec.legend)} legend entries, {len(spec.signals)} lines"))
-    return out
 
 
 def _raise_first(spec: PlotSpec, problems: list[tuple[str, str]]) -> None:

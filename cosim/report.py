@@ -1,7 +1,7 @@
 """One run's analysis, one way: recording -> metrics -> tables -> plots -> report.
 
 `AnalysisPlan.of` checks every metric and plot setting against the recorded signals before a
-run (the same checks the computation uses: cosim.metrics.check_metric, cosim.plots.check_plot)
+run (the checks of cosim.analysis_specs, which the schema, the wiring and the computation use)
 and says which analyses a shortened run cannot make; `run` then writes metrics.json,
 metrics.md and the PNGs of a finished run into its results folder. Nothing below imports this.
 """
@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from cosim.analysis_specs import MetricSpec, PlotSpec, check_metric, check_plot
 from cosim.errors import AnalysisError, Problem, ScenarioError
-from cosim.metrics import MetricSpec, check_metric, compute_metrics
-from cosim.plots import PlotSpec, build_figure, check_plot, save_figure
+from cosim.metrics import compute_metrics
+from cosim.plots import build_figure, save_figure
 from cosim.recording import Recording, read_csv
 from cosim.results_folder import child
 from cosim.tables import metrics_markdown
@@ -73,15 +74,13 @@ class AnalysisPlan:
     @classmethod
     def of(cls, plan: Plan, stop_ns: int | None = None) -> AnalysisPlan:
         """Check the scenario's metric and plot settings (ScenarioError listing them all)."""
-        from cosim.scenario.specs import metric_specs, plot_specs
-
         s = plan.scenario
         file = str(plan.file)
         sizes = {
             f"{u}.{p}": plan.system.units[u].description.output(p).size for u, p in plan.record
         }
         problems: list[Problem] = []
-        metrics, plots = metric_specs(s), plot_specs(s)
+        metrics, plots = list(s.metrics.values()), list(s.plots.values())
         for m in metrics:
             found = check_metric(m, sizes)
             problems += [Problem(file, f"metrics.{m.name}.{key}", msg) for key, msg in found]

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import math
 import re
+from typing import NewType
 
 from cosim.errors import CosimError
 
 NS_PER_S = 1_000_000_000
+Duration = NewType("Duration", int)  # a schema type: nanoseconds; YAML 0.5 (s) or "34.483 ms"
 
 _UNIT_NS = {
     "ns": 1,

@@ -9,10 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from cosim.metrics import MetricSpec, compute_metrics
+from cosim.analysis_specs import MetricSpec
+from cosim.metrics import compute_metrics
 from cosim.recording import Recording, UnknownSignalError, column_names, read_csv, write_csv
 from cosim.report import write_metrics
 from cosim.tables import comparison_table, format_number, metrics_markdown, rank_runs
+from cosim.time import NS_PER_S as S
 
 
 def uniform_time(n: int, dt_ns: int = 1_000_000) -> np.ndarray:
@@ -168,12 +170,12 @@ def test_signal_minus_is_the_error_of_two_sinusoids():
 def test_window_metric_uses_only_the_window_rows_and_reports_it():
     t = uniform_time(1001)
     rec = Recording(t, {"u.e": t.copy()})  # e = t: mean over [a, b] is (a + b) / 2 exactly
-    spec = MetricSpec("w", "u.e", start=0.25, stop=0.5, stats=("mean", "max_abs"))
+    spec = MetricSpec("w", "u.e", window=(S // 4, S // 2), stats=("mean", "max_abs"))
     m = compute_metrics(rec, [spec])["w"]
     assert m["samples"] == 251 and m["window"] == [0.25, 0.5]
     assert m["components"]["1"]["mean"] == pytest.approx(0.375, rel=1e-12)
     assert m["components"]["1"]["max_abs"] == 0.5
-    to_end = compute_metrics(rec, [MetricSpec("w", "u.e", start=0.9)])["w"]
+    to_end = compute_metrics(rec, [MetricSpec("w", "u.e", window=(9 * S // 10,))])["w"]
     assert to_end["window"] == [0.9, 1.0] and to_end["samples"] == 101
 
 
@@ -212,7 +214,7 @@ def test_scale_unit_labels_and_per_component_units():
     [
         (MetricSpec("m", "robot.qd"), "unknown signal 'robot.qd'.*robot.q"),
         (MetricSpec("m", "robot.q", minus="ref.x"), "size mismatch"),
-        (MetricSpec("m", "robot.q", start=5.0), "no samples"),
+        (MetricSpec("m", "robot.q", window=(5 * S,)), "no samples"),
         (MetricSpec("m", "robot.q", stats=("median",)), "unknown stats"),
         (MetricSpec("m", "robot.q", labels=("a",)), "labels"),
         (MetricSpec("m", "robot.q", wrap_angles=(6,)), "wrap_angles"),

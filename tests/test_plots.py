@@ -8,10 +8,9 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from cosim.metrics import MetricSpec
+from cosim.analysis_specs import MetricSpec, PlotSpec
 from cosim.plots import (
     DPI,
-    PlotSpec,
     build_comparison_figure,
     build_figure,
     grid_shape,
@@ -20,6 +19,7 @@ from cosim.plots import (
 )
 from cosim.recording import Recording
 from cosim.report import write_report
+from cosim.time import NS_PER_S as S
 
 N = 201
 JOINTS = tuple(f"Joint {i}" for i in range(1, 7))
@@ -61,7 +61,7 @@ def test_one_axes_per_component_with_the_scaled_difference():
 
 
 def test_components_window_and_two_signals_per_axes():
-    spec = PlotSpec("track", ("ref.q_d", "robot.q"), start=0.5, components=(0, 2, 4, 5, 1))
+    spec = PlotSpec("track", ("ref.q_d", "robot.q"), window=(S // 2,), components=(0, 2, 4, 5, 1))
     fig = build_figure(recording(), spec)
     assert len(fig.axes) == 5  # 3 x 2 grid, the unused slot removed
     assert fig.axes[1].get_title() == "Component 3"
@@ -112,7 +112,7 @@ def test_png_files_are_valid_and_deterministic(tmp_path):
         (PlotSpec("p", ("ref.q_d - ref.x",)), "size mismatch"),
         (PlotSpec("p", ("ref.q_d", "ref.x")), "size mismatch"),
         (PlotSpec("p", ("robot.qd",)), "unknown signal"),
-        (PlotSpec("p", ("robot.q",), start=2.0), "no samples"),
+        (PlotSpec("p", ("robot.q",), window=(2 * S,)), "no samples"),
         (PlotSpec("p", ("robot.q",), labels=("a", "b")), "labels"),
         (PlotSpec("p", ("robot.q",), scales=(1.0,)), "scales"),
         (PlotSpec("p", ("robot.q",), ylabels=("a",)), "ylabels"),

@@ -129,13 +129,12 @@ def merge_results(plan: Plan, lay: Layout, folder: Path, codes: dict | None) -> 
 def _analyse(plan: Plan, csv: Path, folder: Path) -> dict:
     from cosim.recording import read_csv
     from cosim.report import write_report
-    from cosim.scenario.specs import metric_specs, plot_specs
 
     s = plan.scenario
     if not s.metrics and not s.plots:
         return {}
     rec = read_csv(csv)
     end_s = float(rec.time[-1]) if len(rec) else 0.0
-    plots = [p for p in plot_specs(s) if p.start < end_s]
-    specs = [m for m in metric_specs(s) if m.start < end_s]
+    plots = [p for p in s.plots.values() if p.start < end_s]
+    specs = [m for m in s.metrics.values() if m.start < end_s]
     return write_report(folder, rec, specs, plots, s.description or s.name)

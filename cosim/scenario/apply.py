@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.algorithms.ordering import AlgebraicLoopError, step_order
+from cosim.analysis_specs import check_spec
 from cosim.errors import PortError, ScenarioError
 from cosim.scenario.events import add_events, event_signals
 from cosim.scenario.files import PathPolicy
@@ -196,20 +197,18 @@ def _record_signals(s: Scenario, system: SystemStructure, problems: Problems) ->
             if ref and ref not in chosen:
                 chosen.append(ref)
     needed: list[tuple[str, str]] = []
-    for name, m in s.metrics.items():
-        for key, given in (("signal", m.signal), ("minus", m.minus)):
-            if given:
-                ref = _signal(system, given, f"metrics.{name}.{key}", problems)
-                needed += [ref] if ref else []
-        if len(m.window) not in (0, 1, 2):
-            problems.add(f"metrics.{name}.window", "expected [start] or [start, stop]")
-    for name, p in s.plots.items():
-        if not p.signals:
-            problems.add(f"plots.{name}.signals", "a plot needs at least one signal")
-        for i, text in enumerate(p.signals):
-            for part in text.split(" - "):
-                ref = _signal(system, part, f"plots.{name}.signals[{i}]", problems)
-                needed += [ref] if ref else []
+    outputs = [(u, p) for u, e in system.units.items() for p in e.description.outputs]
+    sizes = {f"{u}.{p.name}": p.size for u, p in outputs}
+    for section, specs in (("metrics", s.metrics), ("plots", s.plots)):
+        for name, spec in specs.items():
+            refs = [
+                _signal(system, text, f"{section}.{name}.{key}", problems)
+                for key, text in spec.references()
+            ]
+            needed += [r for r in refs if r]
+            if all(refs):  # its settings, by the check the analysis runs
+                for key, message in check_spec(spec, sizes):
+                    problems.add(f"{section}.{name}.{key}", message)
     return chosen + [r for r in dict.fromkeys(needed) if r not in chosen]
 
 

@@ -3,8 +3,10 @@
 Loading is strict (cosim.scenario.strict): unknown keys, wrong types and bad durations are
 errors naming the file and the key path. Types used here that the loader understands:
 str, int, float, bool, Duration (number = seconds, or '1 ms'), Value (number or list of
-numbers), InputPath (a file the scenario reads), list[...], dict[str, ...], Optional, Literal
-and nested dataclasses. A dataclass's `check(path, problems,
+numbers), InputPath (a file the scenario reads), list[...], tuple[..., ...] (a list, kept as a
+tuple), dict[str, ...], Optional, Literal and nested dataclasses. The metric and plot sections
+are cosim.analysis_specs' MetricSpec and PlotSpec themselves: the analysis reads what the schema
+checked. A dataclass's `check(path, problems,
 clean)` holds the rules that span fields; a new section (dataclass + field on Scenario) needs
 nothing else.
 
@@ -21,7 +23,9 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Literal, NewType
 
-Duration = NewType("Duration", int)  # nanoseconds; YAML: 0.5 (s) or "34.483 ms"
+from cosim.analysis_specs import MetricSpec, PlotSpec
+from cosim.time import Duration
+
 Value = NewType("Value", tuple)  # a number or a list of numbers -> tuple[float, ...]
 InputPath = NewType("InputPath", str)  # a file read by the scenario -> its absolute path
 
@@ -97,38 +101,6 @@ class RecordConfig:
 
 
 @dataclass
-class MetricConfig:
-    signal: str = ""  # "unit.port"
-    minus: str | None = None  # optional "unit.port": the metric is of signal - minus
-    window: list[Duration] = field(default_factory=list)  # [start] or [start, stop]
-    stats: list[Literal["mae", "rmse", "rms", "max_abs", "mean", "std"]] = field(
-        default_factory=lambda: ["mae", "rmse"]
-    )
-    scale: float = 1.0  # multiply before reporting (1000: m -> mm, rad -> 1e-3 rad)
-    unit: str = ""  # label of the scaled unit
-    labels: list[str] = field(default_factory=list)  # per component, e.g. Joint 1 ... Joint 6
-    wrap_angles: list[int] = field(default_factory=list)  # 0-based components to wrap to +-pi
-    components: list[int] = field(default_factory=list)  # 0-based components; [] = all
-    scales: list[float] = field(default_factory=list)  # per component, overrides scale
-    units: list[str] = field(default_factory=list)  # per component, overrides unit
-
-
-@dataclass
-class PlotConfig:
-    signals: list[str] = field(default_factory=list)  # "unit.port" or "unit.port - unit.port"
-    title: str = ""
-    ylabel: str = ""
-    window: list[Duration] = field(default_factory=list)  # [start] or [start, stop]
-    scale: float = 1.0
-    labels: list[str] = field(default_factory=list)  # per component subplot titles
-    legend: list[str] = field(default_factory=list)  # per signal
-    scales: list[float] = field(default_factory=list)  # per component, overrides scale
-    ylabels: list[str] = field(default_factory=list)  # per component, overrides ylabel
-    wrap_angles: list[int] = field(default_factory=list)  # 0-based components to wrap to +-pi
-    components: list[int] = field(default_factory=list)  # 0-based components; [] = all
-
-
-@dataclass
 class CompareConfig:
     variants: dict[str, dict[str, Any]] = field(default_factory=dict)  # name -> overrides
     tables: list[str] = field(default_factory=list)  # metric names tabulated across variants
@@ -151,8 +123,8 @@ class Scenario:
     units: dict[str, UnitConfig] = field(default_factory=dict)
     connections: list[str | ConnectionConfig] = field(default_factory=list)  # "a.y -> b.u"
     record: RecordConfig = field(default_factory=RecordConfig)
-    metrics: dict[str, MetricConfig] = field(default_factory=dict)
-    plots: dict[str, PlotConfig] = field(default_factory=dict)
+    metrics: dict[str, MetricSpec] = field(default_factory=dict)  # cosim.analysis_specs
+    plots: dict[str, PlotSpec] = field(default_factory=dict)
     compare: CompareConfig | None = None  # run variants and compare them (cosim.compare)
     partitions: dict[str, list[str]] = field(default_factory=dict)  # computer -> its units
     link: dict[str, Any] | None = None  # how partitions reach each other (checked in

@@ -11,7 +11,8 @@ digits, integers beyond int64. Messages quote at most a short prefix of a bad va
 Ranges of options are `Annotated[int, cosim.kind.Bound(ge=1)]` (cosim.scenario.options); the
 primitives here (`duration`, `finite_number`) are what every number passes first. A dataclass
 may define `check(self, path, problems, clean)` for rules that span fields; it runs after its
-fields converted (`clean`: without a problem).
+fields converted (`clean`: without a problem). A field with metadata `key` is not read from
+the file: it holds the entry's key in the mapping that contains it (a metric's name).
 """
 
 from __future__ import annotations
@@ -108,7 +109,7 @@ def _describe(tp: Any) -> str:
         return " or ".join(_describe(a) for a in get_args(tp) if a is not type(None))
     if origin is Literal:
         return "one of " + ", ".join(repr(a) for a in get_args(tp))
-    if origin is list:
+    if origin in (list, tuple):
         return f"a list of {_describe(get_args(tp)[0])}"
     if origin is dict:
         return "a mapping"
@@ -195,17 +196,21 @@ def convert(tp: Any, data: Any, path: str, problems: Problems) -> Any:
             return data
         problems.add(path, f"expected {_describe(tp)}, got {_got(data)}")
         return None
-    if origin is list:
+    if origin is list or (origin is tuple and get_args(tp)[1:] == (Ellipsis,)):
         if not isinstance(data, list):
             problems.add(path, f"expected {_describe(tp)}, got {_got(data)}")
             return None
-        return [convert(get_args(tp)[0], v, _join(path, i), problems) for i, v in enumerate(data)]
+        items = [convert(get_args(tp)[0], v, _join(path, i), problems) for i, v in enumerate(data)]
+        return items if origin is list else tuple(items)
     if origin is dict:
         if not isinstance(data, dict):
             problems.add(path, f"expected a mapping, got {_got(data)}")
             return None
         vt = get_args(tp)[1]
-        return {str(k): convert(vt, v, _join(path, k), problems) for k, v in data.items()}
+        out = {}
+        for k, v in data.items():
+            out[str(k)] = _keyed(convert(vt, v, _join(path, k), problems), k)
+        return out
     if dataclasses.is_dataclass(tp):
         return _dataclass(tp, data, path, problems)
     return _scalar(tp, data, path, problems)
@@ -273,6 +278,20 @@ def _input_path(data: Any, path: str, problems: Problems) -> str | None:
     return None if resolved is None else str(resolved)
 
 
+def _key_field(cls: Any) -> str | None:
+    """The field of a dataclass that holds its entry's key in the mapping (metadata key)."""
+    return next((f.name for f in dataclasses.fields(cls) if f.metadata.get("key")), None)
+
+
+def _keyed(value: Any, key: object) -> Any:
+    """A mapping entry with its key written into its key field, if its class has one."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        name = _key_field(type(value))
+        if name is not None:
+            return dataclasses.replace(value, **{name: str(key)})
+    return value
+
+
 def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
     if data is None:
         data = {}
@@ -280,7 +299,7 @@ def _dataclass(cls: Any, data: Any, path: str, problems: Problems) -> Any:
         problems.add(path, f"expected a mapping, got {_got(data)}")
         return None
     hints = _hints(cls)
-    fields = {f.name for f in dataclasses.fields(cls)}
+    fields = {f.name for f in dataclasses.fields(cls)} - {_key_field(cls)}
     kwargs = {}
     before = len(problems)
     for key, value in data.items():
