@@ -44,12 +44,16 @@ P0 is an estimate: pose part = S, rate part = (1 mm/s)^2 and (1 deg/s)^2.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Annotated
 
 import casadi as ca
 import numpy as np
 
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout, LayoutError
 from controllers.spec import StepFunction
+from cosim.kind import Bound, Length, OneOf, option
 
 DT = 0.034483  # s, C-Track 780 sample period (29 Hz)
 MM2, DEG2 = 1e-6, np.deg2rad(1.0) ** 2  # mm^2 -> m^2, deg^2 -> rad^2
@@ -227,3 +231,28 @@ def make_akf(
         values=values,
         initial={"q": values["q0_diag"]},
     )
+
+
+@dataclass(frozen=True)
+class AkfOptions:
+    """The AKF's build options (it takes no other parameter overrides)."""
+
+    window: Annotated[int, Bound(ge=2)] = option(
+        None, f"window N of eq. 3.15 (sizes the state; default {WINDOW})"
+    )
+    dt: Annotated[float, Bound(gt=0.0)] = option(None, "sample period [s] (the unit's period)")
+    s_diag: Annotated[tuple[float, ...], Length(PARAMETERS.field("s_diag").size)] = option(
+        None, "diagonal of the measurement noise covariance S (default S_DIAG)"
+    )
+    q0_diag: Annotated[tuple[float, ...], Length(PARAMETERS.field("q0_diag").size)] = option(
+        None, "initial process noise diagonal Q0"
+    )
+    p0_diag: Annotated[tuple[float, ...], Length(PARAMETERS.field("p0_diag").size)] = option(
+        None, "initial state covariance diagonal P0"
+    )
+    q_rule: Annotated[str, OneOf(Q_RULES)] = option(
+        None, "where |.| acts on Q's diagonal (default recursion)"
+    )
+
+
+BUILD_OPTIONS = build_options("akf", None, AkfOptions)

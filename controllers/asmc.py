@@ -32,13 +32,15 @@ Build options: `network` (nn_estimators.network_config: nodes, init, box, rates)
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from afp_cell.m20ia import M20iAParameters
 from controllers import smc
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout
 from controllers.nn_estimators import (
     N_IN,
@@ -50,6 +52,7 @@ from controllers.nn_estimators import (
 )
 from controllers.serial_dynamics import SerialDynamics
 from controllers.spec import StepFunction
+from cosim.kind import option
 
 ACCEL = 0.1  # rad/s^2: what the initial weights estimate, times the joint inertia
 LAMBDA_NN = smc.LAMBDA_I
@@ -169,3 +172,13 @@ def make_rnn_asmc(params: M20iAParameters | None = None, network=None, **overrid
 def make_rbf_asmc(params: M20iAParameters | None = None, network=None, **overrides) -> StepFunction:
     """RBF-ASMC: one Gaussian layer, no feedback (section 6.6.2)."""
     return make_asmc("rbf", params, network, **overrides)
+
+
+@dataclass(frozen=True)
+class NetworkOption:
+    """The estimator's network, checked in depth by nn_estimators.network_config."""
+
+    network: dict[str, Any] = option(None, "nodes, init, box, rates of the estimator network")
+
+
+BUILD_OPTIONS = build_options("asmc", PARAMETERS, NetworkOption)

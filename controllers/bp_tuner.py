@@ -16,7 +16,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from controllers.tuned_smc import Identifier, make_tuned_smc
+from controllers.tuned_smc import (
+    BUILD_OPTIONS,  # noqa: F401 - registry.build_options reads it
+    Identifier,
+    make_tuned_smc,
+)
 
 N_HIDDEN = 6
 THRESHOLD = 0.6

@@ -11,10 +11,15 @@ registry (used by the master-versus-libcosim benchmark).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Annotated
+
 import casadi as ca
 
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout
 from controllers.spec import StepFunction
+from cosim.kind import Bound, option
 
 
 def layouts(n: int) -> tuple[Layout, Layout, Layout, Layout]:
@@ -67,3 +72,13 @@ def make_pid(size: int = 6, **overrides: object) -> StepFunction:
         state=state,
         values=values,
     )
+
+
+@dataclass(frozen=True)
+class PidOptions:
+    """The PID's channel count; its parameter defaults follow it (sizes checked at build)."""
+
+    size: Annotated[int, Bound(ge=1)] = option(None, "channels (default 6)")
+
+
+BUILD_OPTIONS = build_options("pid", layouts(1)[2], PidOptions, sized=False)

@@ -18,7 +18,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from controllers.tuned_smc import Identifier, make_tuned_smc
+from controllers.tuned_smc import (
+    BUILD_OPTIONS,  # noqa: F401 - registry.build_options reads it
+    Identifier,
+    make_tuned_smc,
+)
 
 N_NODES = 6
 CENTRES = np.linspace(-1.5, 1.5, N_NODES)

@@ -1,7 +1,8 @@
 """Name -> factory of every exportable step function (`cosim export NAME`).
 
 Factories are imported lazily: `cosim export smc` does not build the others.
-Each factory takes keyword overrides of its defaults and returns a StepFunction.
+Each factory takes keyword overrides of its defaults and returns a StepFunction; the schema of
+those keywords (scenario key `build:`) is its module's BUILD_OPTIONS (`build_options(name)`).
 """
 
 from __future__ import annotations
@@ -49,6 +50,13 @@ def factory(name: str) -> Callable[..., StepFunction]:
         raise UnknownControllerError(f"unknown controller {name!r}; known: {', '.join(names())}")
     module, attr = _FACTORIES[name]
     return getattr(importlib.import_module(module), attr)
+
+
+def build_options(name: str) -> type:
+    """The schema of `name`'s build options (controllers.build_options): its module's
+    BUILD_OPTIONS, a dataclass in the format of a unit kind's options."""
+    factory(name)  # UnknownControllerError with the known names
+    return importlib.import_module(_FACTORIES[name][0]).BUILD_OPTIONS
 
 
 def available() -> dict[str, Callable[..., StepFunction]]:

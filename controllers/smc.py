@@ -46,6 +46,7 @@ import casadi as ca
 import numpy as np
 
 from afp_cell.m20ia import M20iAParameters
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout
 from controllers.serial_dynamics import SerialDynamics
 from controllers.spec import StepFunction
@@ -142,3 +143,6 @@ def _build(model: SerialDynamics) -> ca.Function:
     y = OUTPUTS.compose(tau=tau, s=s, e=e)
     xi_next = STATE.compose(integral=xi + par["dt"] * s)
     return ca.Function("smc_step", [u, xi, p], [y, xi_next], ["u", "xi", "p"], ["y", "xi_next"])
+
+
+BUILD_OPTIONS = build_options("smc", PARAMETERS)  # units.<name>.build of this controller

@@ -14,7 +14,11 @@ from __future__ import annotations
 import casadi as ca
 
 from controllers.bp_tuner import THRESHOLD, sigmoid
-from controllers.tuned_smc import Identifier, make_tuned_smc
+from controllers.tuned_smc import (
+    BUILD_OPTIONS,  # noqa: F401 - registry.build_options reads it
+    Identifier,
+    make_tuned_smc,
+)
 
 OUTPUT_GAIN = 4.0
 

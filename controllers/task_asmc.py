@@ -25,11 +25,13 @@ State xi = [started, int(s) (6), Y_(k-1) (6), theta]; outputs task_smc's plus dU
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import casadi as ca
 
 from controllers import asmc
 from controllers import task_smc as ts
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout
 from controllers.nn_estimators import NetworkConfig, estimator_step
 from controllers.parallel_dynamics import ParallelDynamics
@@ -123,3 +125,11 @@ def make_task_rnn_asmc(dyn=None, hold_pose=None, network=None, **overrides) -> S
 def make_task_rbf_asmc(dyn=None, hold_pose=None, network=None, **overrides) -> StepFunction:
     """RBF-ASMC in task space (one Gaussian layer, no feedback)."""
     return make_task_asmc("rbf", dyn, hold_pose, network, **overrides)
+
+
+@dataclass(frozen=True)
+class TaskAsmcOptions(ts.HoldPose, asmc.NetworkOption):
+    """hold_pose as the task SMC's, network as the joint-space ASMC's."""
+
+
+BUILD_OPTIONS = build_options("task_asmc", PARAMETERS, TaskAsmcOptions)

@@ -47,6 +47,8 @@ lambda_r = 3 1/s inside the layer: the total linear gain stays well inside the d
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Annotated
 
 import casadi as ca
 import numpy as np
@@ -54,9 +56,11 @@ import numpy as np
 from afp_cell.mandrel import YMandrel
 from afp_cell.rss_geometry import RSSGeometry
 from afp_cell.rss_statics import static_crank_torques
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout
 from controllers.parallel_dynamics import ParallelDynamics
 from controllers.spec import StepFunction
+from cosim.kind import Length, option
 
 DT = 0.034483  # s, the sensor (and controller) sample period, 29 Hz
 LAMBDA_P = 6.0
@@ -257,3 +261,15 @@ def make_task_smc(
         state=STATE,
         values=values,
     )
+
+
+@dataclass(frozen=True)
+class HoldPose:
+    """The build option of the task-space controllers beside their parameter defaults."""
+
+    hold_pose: Annotated[tuple[float, ...], Length(6)] = option(
+        None, "pose [m, rad] whose static crank torques are the default tau_hold (bumpless start)"
+    )
+
+
+BUILD_OPTIONS = build_options("task_smc", PARAMETERS, HoldPose)

@@ -33,6 +33,8 @@ handles. State xi = [k > 0 flag, J (6), e_prev (6), X (6)].
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Annotated
 
 import casadi as ca
 import numpy as np
@@ -41,9 +43,11 @@ from afp_cell import builtin_pid
 from afp_cell.mandrel import YMandrel
 from afp_cell.rss_geometry import RSSGeometry
 from afp_cell.rss_statics import static_crank_torques
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout
 from controllers.parallel_dynamics import ParallelDynamics
 from controllers.spec import StepFunction
+from cosim.kind import Bound, Length, option
 
 INPUTS = Layout(
     "rss_transformer input",
@@ -123,3 +127,18 @@ def make_transformer(
         state=STATE,
         values=values,
     )
+
+
+@dataclass(frozen=True)
+class TransformerOptions:
+    """The transformer's own build options beside its parameter defaults."""
+
+    pose0: Annotated[tuple[float, ...], Length(6)] = option(
+        None, "start pose [m, rad]: tau_i0 is the built-in PID's preload there (default home)"
+    )
+    newton: Annotated[int, Bound(ge=1)] = option(
+        None, "Newton iterations of the forward kinematics per sample (default 2)"
+    )
+
+
+BUILD_OPTIONS = build_options("rss_transformer", PARAMETERS, TransformerOptions)

@@ -51,6 +51,7 @@ import casadi as ca
 import numpy as np
 
 from controllers import task_smc as ts
+from controllers.build_options import build_options
 from controllers.layout import Field, Layout
 from controllers.parallel_dynamics import ParallelDynamics
 from controllers.spec import StepFunction
@@ -232,3 +233,6 @@ def make_tuned_smc(
         values=values,
         initial=initial,
     )
+
+
+BUILD_OPTIONS = build_options("tuned_smc", PARAMETERS, ts.HoldPose)

@@ -12,8 +12,9 @@ from pathlib import Path
 from typing import Any
 
 from controllers import registry
+from controllers.build_options import given
 from cosim.errors import ScenarioError, UsageError
-from cosim.scenario.options import option_rows
+from cosim.scenario.options import convert_options, option_rows
 from cosim.scenario.preflight import build_unit
 from cosim.scenario.schema import UnitConfig
 from cosim.scenario.strict import Problems
@@ -30,14 +31,19 @@ def describe_name(
     """(title, ports, option rows) of a registry controller (built with `options` as its build
     options) or of a unit kind (built with `options` as its options)."""
     if name in registry.names():
-        step = registry.factory(name)(**(options or {}))
+        schema = registry.build_options(name)
+        problems = Problems("cosim describe --option")
+        build = convert_options(schema, options or {}, "build", problems)
+        if problems:
+            raise ScenarioError(problems)
+        step = registry.factory(name)(**given(build))
         state = ", ".join(f"{p.name}[{p.size}]" if p.size > 1 else p.name for p in step.state)
         title = (
             f"controller {name}: {step.description}\n"
             f"scenario: kind: controller, controller: {name}; the unit's period sets dt\n"
             f"internal state ({step.n_x}): {state or 'unnamed'}"
         )
-        return title, ControllerUnit(name, step).describe(), None
+        return title, ControllerUnit(name, step).describe(), option_rows(schema)
     if name in KINDS:
         if name in ("controller", "fmu"):
             raise UsageError(f"describe a controller by its name ({', '.join(registry.names())})")
@@ -89,7 +95,8 @@ def format_description(title: str, desc: UnitDescription, options: OptionRows | 
     )
     out = [title, f"output timing: {timing}"]
     if options is not None:
-        out.append("options (units.<name>.options):" if options else "options: none")
+        key = "build" if desc.kind == "controller" else "options"
+        out.append(f"{key} (units.<name>.{key}):" if options else f"{key}: none")
         out += _option_lines(options)
     for label, ports, defaults in (
         ("inputs", desc.inputs, False),

@@ -10,7 +10,9 @@ python-can registers its interfaces, so adding one needs no edit in cosim:
 `KIND` is a `UnitKind`: a one-line summary, the schema of `units.<name>.options` (a dataclass,
 converted strictly: unknown keys, wrong types and out-of-range values are errors with their
 full key path, all reported at once), the unit keys beyond the common ones that the kind reads
-(kind `controller` reads `controller`, `fmi` and `build`), and `build(request) -> Unit`.
+(kind `controller` reads `controller`, `fmi` and `build`), optionally the schemas of some of
+those keys (converted the same way: `build` by the named controller's schema), and
+`build(request) -> Unit`.
 
 Option fields say what they mean with `option(default, "doc")`, and constrain their values with
 `Annotated[int, Bound(ge=1)]` or `Annotated[list[float], Length(3)]`; `cosim describe KIND`
@@ -60,6 +62,9 @@ class UnitKind:
     options: type  # a dataclass: the schema of units.<name>.options
     build: Callable[[UnitRequest], Unit]
     keys: tuple[str, ...] = ()  # unit keys beyond kind/period/parameters/inputs/options
+    # schemas (options dataclasses) of some of those keys, given the keys as written: kind
+    # controller checks `build` by the schema of the controller it names
+    key_schemas: Callable[[Mapping[str, Any]], Mapping[str, type]] | None = None
 
     def __post_init__(self) -> None:
         if not dataclasses.is_dataclass(self.options):

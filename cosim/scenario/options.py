@@ -18,7 +18,7 @@ import dataclasses
 import types
 from typing import Annotated, Any, Union, get_args, get_origin, get_type_hints
 
-from cosim.scenario.strict import Problems, convert, describe_type
+from cosim.scenario.strict import Problems, convert, describe_type, shown_value
 
 _HINTS: dict[type, dict[str, Any]] = {}
 
@@ -75,8 +75,15 @@ def _convert(tp: Any, data: Any, path: str, problems: Problems) -> Any:
             return None
         if len(args) == 1:
             value = _convert(args[0], data, path, problems)
-        else:
-            value = convert(base, data, path, problems)
+        else:  # the first alternative that takes it, else one problem naming them all
+            for arg in args:
+                trial = problems.trial()
+                value = _convert(arg, data, path, trial)
+                if not trial:
+                    break
+            else:
+                problems.add(path, f"expected {type_text(tp)}, got {shown_value(data)}")
+                return None
     elif dataclasses.is_dataclass(base):
         value = _dataclass(base, data, path, problems)
     elif origin is tuple:

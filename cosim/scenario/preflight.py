@@ -1,6 +1,7 @@
 """The pre-flight of one unit, shared by `cosim validate` and `cosim run`: its kind exists, it
-carries no key of another kind, its options pass the kind's schema (every problem at once,
-with its full key path), then the kind constructs it. Nothing is set up or run here.
+carries no key of another kind, its options (and the kind's keys that have a schema, such as a
+controller's `build`) pass their schemas (every problem at once, with its full key path), then
+the kind constructs it. Nothing is set up or run here.
 """
 
 from __future__ import annotations
@@ -42,6 +43,10 @@ def build_unit(
             owners = ", ".join(owners_of_key(key))
             whose = f" (a key of kind {owners})" if owners else ""
             problems.add(f"{where}.{key}", f"kind {cfg.kind} has no key {key!r}{whose}")
+    schemas = kind.key_schemas(keys) if kind.key_schemas else {}
+    for key, schema in schemas.items():
+        if key in keys:
+            keys[key] = convert_options(schema, keys[key], f"{where}.{key}", problems)
     options = convert_options(kind.options, cfg.options, f"{where}.options", problems)
     if len(problems) > before:
         return None

@@ -5,7 +5,8 @@ the cache) at setup and then every call goes to the FMU through fmpy: the run us
 binary another tool would load.
 
 Kind `controller` (`KIND`): keys `controller` (registry name), `fmi` (2 or 3) and `build` (the
-factory's keyword options). The unit's period is the controller's sample period: it is passed
+factory's keyword options, checked in the pre-flight by the controller's schema,
+controllers.build_options). The unit's period is the controller's sample period: it is passed
 to the factory as `dt`, so the FMU's default `dt` is the period; a `parameters.dt` or
 `build.dt` that says otherwise is a scenario error (two sources of truth for one period).
 """
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from controllers import registry
+from controllers.build_options import given
 from controllers.spec import StepFunction
 from cosim.kind import KindError, NoOptions, UnitKind, UnitRequest
 from cosim.unit import Unit, UnitDescription
@@ -111,7 +113,7 @@ def _build(req: UnitRequest) -> Unit:
     if name not in registry.names():
         known = ", ".join(registry.names())
         raise KindError("controller", f"unknown controller {name!r}; known: {known}")
-    build = dict(req.keys.get("build") or {})
+    build = given(req.keys.get("build"))  # converted by the controller's schema (pre-flight)
     _period_is_dt(req, build)
     build["dt"] = req.period_s
     try:
@@ -123,9 +125,17 @@ def _build(req: UnitRequest) -> Unit:
     return ControllerUnit(req.name, step, int(req.keys.get("fmi") or 2))
 
 
+def _key_schemas(keys: Mapping[str, Any]) -> dict[str, type]:
+    """`build` is checked by the schema of the controller named (none if it is unknown: the
+    build then reports the name)."""
+    name = keys.get("controller")
+    return {"build": registry.build_options(name)} if name in registry.names() else {}
+
+
 KIND = UnitKind(
     summary="a registry controller exported as an FMU (keys: controller, fmi, build)",
     options=NoOptions,
     build=_build,
     keys=("controller", "fmi", "build"),
+    key_schemas=_key_schemas,
 )
