@@ -214,3 +214,29 @@ def test_rigid_and_tree_layouts_converge_to_the_same_motion():
     assert np.count_nonzero(moving) > 20
     ratio = diff[0][moving] / diff[1][moving]
     assert np.all(ratio > 3.0), ratio
+
+
+def test_started_from_the_command_of_its_first_step_the_plant_matches_a_fine_reference():
+    """The master hands the plant its connected inputs' start-time values before start(): the
+    integrator's initial acceleration then comes from the force of the first step. After one
+    1 ms step the cranks agree with a 200-substep reference to 1e-10 rad; started from a hold
+    of the initial angles instead (the former workaround), the first step is off by ~1e-8."""
+    pose0 = GEOM.home_pose()
+    offset = 1e-6 * np.array([3.3, 3.7, -3.8, -3.0, 6.1, -6.4])  # a PBVS start command
+
+    def first_step(substeps: int, hold: bool) -> np.ndarray:
+        unit = ParallelRobotUnit("parallel", substeps=substeps)
+        unit.setup({"pose0": pose0}, 0)
+        theta0 = unit.get_outputs()["theta"]
+        command = theta0 + offset
+        unit.set_inputs({"theta_d": theta0 if hold else command})
+        unit.start()
+        unit.set_inputs({"theta_d": command})
+        unit.do_step(0, MS)
+        theta = unit.get_outputs()["theta"]
+        unit.end()
+        return theta
+
+    reference = first_step(200, hold=False)
+    assert np.max(np.abs(first_step(1, hold=False) - reference)) < 1e-10
+    assert np.max(np.abs(first_step(1, hold=True) - reference)) > 1e-9
