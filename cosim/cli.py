@@ -5,7 +5,8 @@ handler returning the exit code. Adding a verb is adding one entry; adding a run
 line in `_run_arguments` (read by `_run` and the functions it calls).
 
 Exit codes: 0 ok; 1 the scenario or the run failed (one line says why); 2 a usage mistake
-(one line); 130 interrupted (SIGINT), 143 terminated (SIGTERM). The CLI catches only the
+(one line); 130 interrupted by SIGINT, 143 interrupted by SIGTERM or SIGHUP (a run a model
+asked to end early, `terminated`, is a normal end: 0). The CLI catches only the
 toolkit's own errors (CosimError); anything else is a bug and shows its traceback.
 `--debug` shows the traceback of the toolkit's errors too.
 """
@@ -35,7 +36,7 @@ EXAMPLES = """examples:
 """
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
-EXIT_STOPPED = {"interrupted": 130, "terminated": 143}
+EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 143}
 
 
 @dataclass(frozen=True)
@@ -226,7 +227,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _describe_arguments(d: argparse.ArgumentParser) -> None:
-    d.add_argument("name", help="unit kind or controller name (see cosim list)")
+    d.add_argument("name", help="unit kind, controller name (see cosim list) or an .fmu file")
     d.add_argument(
         "--option",
         action="append",
@@ -239,7 +240,14 @@ def _describe_arguments(d: argparse.ArgumentParser) -> None:
 def _describe(args: argparse.Namespace) -> int:
     import yaml
 
-    from cosim.describe import describe_name, format_description
+    from cosim.describe import describe_fmu, describe_name, format_description
+
+    if args.name.endswith(".fmu"):
+        path = Path(args.name)
+        if not path.is_file():
+            raise UsageError(f"describe: FMU file not found: {args.name}")
+        print(describe_fmu(path))
+        return EXIT_OK
 
     options = {}
     for item in args.option:
@@ -303,13 +311,13 @@ VERBS: list[Verb] = [
     Verb("list", "list controllers and unit kinds", _no_arguments, _list),
     Verb(
         "describe",
-        "ports and parameters of a unit kind or a controller",
+        "ports and parameters of a unit kind, a controller or an FMU file",
         _describe_arguments,
         _describe,
         "Show the inputs, outputs and parameters (sizes, units, defaults) of a unit "
         "kind or a registry controller, as a scenario names them.",
         "examples:\n  cosim describe serial_robot\n  cosim describe smc\n"
-        "  cosim describe sinusoid --option size=6",
+        "  cosim describe sinusoid --option size=6\n  cosim describe path/to/model.fmu",
     ),
 ]
 
@@ -377,7 +385,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"{e}: the results written so far are in the results folder", file=sys.stderr)
-        return EXIT_STOPPED.get(e.status, EXIT_FAILED)
+        return EXIT_SIGNAL.get(e.signal_name, EXIT_FAILED)
     except UsageError as e:
         if args.debug:
             raise
@@ -392,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print("interrupted", file=sys.stderr)
-        return EXIT_STOPPED["interrupted"]
+        return EXIT_SIGNAL["SIGINT"]
 
 
 if __name__ == "__main__":

@@ -16,11 +16,14 @@ Lifecycle (the master calls, in this order; modelled on libcosim's `slave` and m
         unit.get_outputs()              {port: ndarray}
     unit.end()                          release resources; always called, also after a failure
 
-Output timing (`UnitDescription.feedthrough`):
-    True  -> after do_step(t, dt) the outputs are the values AT t, computed from inputs at t
-             (controllers, estimators, signal sources). Readers at t must wait for this unit.
-    False -> after do_step(t, dt) the outputs are the values at t + dt and depend only on the
-             unit's state (plants). Such a unit breaks algebraic loops.
+Output timing, per output port (`UnitDescription.feedthrough`, `.state_outputs`):
+    feedthrough port -> after do_step(t, dt) its value is the one AT t, computed from inputs
+             at t (controllers, estimators, signal sources). Readers at t wait for the unit.
+    state port -> after do_step(t, dt) its value is the one at t + dt; it depends only on the
+             unit's state (plants; an FMU output whose ModelStructure dependencies name no
+             input). A connection from it breaks algebraic loops.
+    `feedthrough` is True when any output port is a feedthrough port; `state_outputs` names
+    the state ports of such a unit; a unit with `feedthrough` False has only state ports.
 
 Initialisation (what the master guarantees before the first step; libcosim does the same):
     setup() and the initial inputs of every unit first; then connected outputs propagate in
@@ -37,10 +40,20 @@ a unit without feedthrough never steps past the stop: if its period does not div
 its last step is shorter and ends at the stop, unless `fixed_step` says it cannot (then the
 run is refused before it starts).
 
-Failure contract: any exception raised by a unit method makes the unit broken. The master wraps
-it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit (end must not
-raise), and keeps what was recorded. `get_outputs` must return arrays the caller may keep: the
-unit must not mutate them afterwards (return copies or fresh arrays).
+Early stop: a model that asks the whole run to end (an FMU that terminates, an event with
+`action: stop`) raises `StopRequested(reason, at_ns)` from do_step(t, dt): the step completed
+(up to at_ns, t <= at_ns <= t + dt; default t + dt) and its outputs are valid as after any
+step. This is not a failure: the master reads the unit's outputs, finishes the instant t as
+it finishes the stop instant (the feedthrough units still due at t step, nothing advances past
+t), so the last row holds every unit at t by the one read rule, like every other row; then it
+calls `end()` on every unit, analyses the results, and the run ends `terminated` naming the
+unit, the instant and the reason. The unit is not stepped again. Raised from any other method,
+or with at_ns outside [t, t + dt], it is a failure like any other exception.
+
+Failure contract: any other exception raised by a unit method makes the unit broken. The
+master wraps it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit
+(end must not raise), and keeps what was recorded. `get_outputs` must return arrays the
+caller may keep: the unit must not mutate them afterwards (return copies or fresh arrays).
 
 State (optional): `save_state()` returns an opaque snapshot, `restore_state(s)` returns the unit
 to it (FMI get/set FMU state, Exudyn Get/SetSystemState); `supports_state` says whether it works.
@@ -55,7 +68,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.errors import PortError
+from cosim.errors import CosimError, PortError
 
 
 @dataclass(frozen=True)
@@ -74,6 +87,40 @@ class Port:
     description: str = ""
     start: tuple[Any, ...] = ()
     dtype: str = "float64"
+
+    def coerce(self, value: Any) -> np.ndarray:
+        """`value` (one element or `size`) as a vector in this port's dtype; ValueError when it
+        does not fit exactly (1.5 for an integer, 300 for a uint8, 0.5 for a bool)."""
+        if self.dtype in ("str", "bytes"):
+            items = (
+                list(np.ravel(value)) if isinstance(value, list | tuple | np.ndarray) else [value]
+            )
+            kind = str if self.dtype == "str" else bytes
+            if not all(isinstance(x, kind) for x in items):
+                raise ValueError(f"expected {'text' if kind is str else 'bytes'}, got {value!r}")
+            out = np.empty(len(items), dtype=object)
+            out[:] = items
+            return out
+        items = list(np.ravel(np.asarray(value, dtype=object)))
+        if len(items) not in (1, self.size):
+            raise ValueError(f"expected 1 or {self.size} values, got {len(items)}")
+        dt = np.dtype(self.dtype)
+        if dt.kind == "b" and not all(isinstance(x, bool | np.bool_) for x in items):
+            raise ValueError(f"expected true or false, got {value!r}")
+        if dt.kind in "iu":
+            info = np.iinfo(dt)
+            for x in items:
+                if isinstance(x, bool) or not isinstance(x, int | np.integer):
+                    if isinstance(x, bool) or float(x) != int(x):
+                        raise ValueError(f"expected integers ({self.dtype}), got {x!r}")
+                if not info.min <= int(x) <= info.max:
+                    raise ValueError(f"{x!r} is outside {self.dtype} ({info.min} .. {info.max})")
+            items = [int(x) for x in items]
+        if dt.kind in "iub":
+            return np.broadcast_to(np.asarray(items, dtype=dt), (self.size,)).copy()
+        if any(isinstance(x, bool) or not isinstance(x, int | float | np.number) for x in items):
+            raise ValueError(f"expected numbers, got {value!r}")
+        return np.broadcast_to(np.asarray(items, dtype=dt), (self.size,)).copy()
 
     def start_value(self) -> np.ndarray:
         """The start value as a vector of `size` in the port's dtype (zeros if none given)."""
@@ -94,6 +141,12 @@ class UnitDescription:
     kind: str = ""
     info: Mapping[str, Any] = field(default_factory=dict)
     fixed_step: bool = False  # True: do_step only with dt = period (no shortened last step)
+    state_outputs: tuple[str, ...] = ()  # of a feedthrough unit: its ports valid at t + dt
+    unsettable: Mapping[str, str] = field(default_factory=dict)  # name -> why it is not settable
+
+    def is_state_output(self, name: str) -> bool:
+        """True when output `name` is valid at t + dt after do_step(t, dt) (module docstring)."""
+        return not self.feedthrough or name in self.state_outputs
 
     def input(self, name: str) -> Port:
         return _find(self.inputs, name, "input")
@@ -111,6 +164,29 @@ def _find(ports: tuple[Port, ...], name: str, what: str) -> Port:
             return p
     known = ", ".join(p.name for p in ports) or "none"
     raise PortError(f"no {what} named {name!r} (known: {known})")
+
+
+class StopRequested(CosimError):
+    """Raised by `do_step` when the model asks the whole run to end (module docstring: Early
+    stop). `at_ns`: the step completed up to this time (None: to t + dt). A CosimError so that
+    it stays inside the toolkit's tree, but not a failure: the master turns it into the
+    `terminated` final state, never into a UnitError."""
+
+    def __init__(self, reason: str, at_ns: int | None = None):
+        self.reason = reason
+        self.at_ns = at_ns
+        super().__init__(reason)
+
+
+@dataclass(frozen=True)
+class EarlyStop:
+    """Who stopped the run, at which instant (the last row), why; `completed_ns`: the time the
+    requesting unit's step had reached (at_ns)."""
+
+    unit: str
+    t_ns: int
+    reason: str
+    completed_ns: int
 
 
 class Unit(ABC):
