@@ -59,8 +59,9 @@ def test_describe_maps_structured_names_to_vector_ports_with_units(built, versio
     d = FmuUnit("pi", path, feedthrough=True).describe()
     assert [(p.name, p.size, p.unit) for p in d.inputs] == [("e", 2, "rad")]
     assert [(p.name, p.size, p.unit) for p in d.outputs] == [("tau", 2, "N.m")]
-    # an output with initial="exact" takes a start value too (FMI 2.0 2.2.7, FMI 3.0 2.4.7.5)
-    assert [p.name for p in d.parameters] == ["tau"] + [p.name for p in step.parameters]
+    # the outputs are initial="calculated" (computed in initialisation mode): they take no
+    # start value, unlike an output with initial="exact" (FMI 2.0 2.2.7, FMI 3.0 2.4.7.5)
+    assert [p.name for p in d.parameters] == [p.name for p in step.parameters]
     assert d.parameter("dt").start == (1e-3,) and d.parameter("dt").unit == "s"
     assert d.feedthrough and d.info["guid"]
 

@@ -105,9 +105,13 @@ CORPUS = [
     ("{kind: controller, controller: smc, options: {foo: 1}}", "options.foo", "unknown option"),
     ("{kind: controller, controller: nope}", "controller", "unknown controller 'nope'"),
     ("{kind: controller}", "controller", "needs `controller:`"),
-    ("{kind: controller, controller: akf, build: {window: 1}}", "build", "window"),
-    ("{kind: controller, controller: smc, build: {Kz: 1}}", "build", "unknown smc parameter"),
-    ("{kind: controller, controller: smc, build: {Ks: [1, 2]}}", "build", "needs 1 or 6"),
+    ("{kind: controller, controller: akf, build: {window: 1}}", "build.window", "integer >= 2"),
+    ("{kind: controller, controller: smc, build: {Kz: 1}}", "build.Kz", "unknown option 'Kz'"),
+    (
+        "{kind: controller, controller: smc, build: {Ks: [1, 2]}}",
+        "build.Ks",
+        "list (each a number) of 6",
+    ),
     ("{kind: controller, controller: smc, path: x.fmu}", "path", "has no key 'path'"),
     (
         "{kind: controller, controller: smc, period: 5 ms, parameters: {dt: 0.001}}",
