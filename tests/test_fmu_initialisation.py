@@ -27,7 +27,7 @@ def test_outputs_are_computed_in_initialisation_mode_from_the_inputs_set(built, 
     step, path = built("test_pi", version)
     p, xi0 = step.default_parameters(), np.zeros(2)
     e_start, e0 = np.array([0.1, 0.2]), np.array([-0.3, 0.05])
-    unit = FmuUnit("pi", path, start_values={"e": e_start})
+    unit = FmuUnit("pi", path, feedthrough=True, start_values={"e": e_start})
     try:
         unit.setup({}, 0)
         assert np.array_equal(unit.get_outputs()["tau"], step.evaluate(e_start, xi0, p)[0])
@@ -55,7 +55,7 @@ def test_a_plant_starts_from_the_controller_output_at_the_start_time(built, vers
     src = MockUnit("source", outputs={"e": 2}, fn=lambda t, u: {"e": np.array([0.4, -0.2]) + t})
     plant = MockUnit("plant", inputs={"tau": 2}, feedthrough=False)
     system = SystemStructure()
-    for unit in (plant, FmuUnit("pi", path), src):
+    for unit in (plant, FmuUnit("pi", path, feedthrough=True), src):
         system.add(unit, MS)
     system.connect("source", "e", "pi", "e")
     system.connect("pi", "tau", "plant", "tau")
