@@ -151,8 +151,9 @@ def test_parallel_dU_true_at_rest_is_the_gravity_deficit():
     pose0 = np.array([0.01, -0.008, 0.12, 0.02, -0.015, 0.01])
     unit = ParallelRobotUnit("parallel")
     unit.setup({"pose0": pose0}, 0)
-    unit.start()
     theta0 = unit.get_outputs()["theta"].copy()
+    unit.set_inputs({"theta_d": theta0, "stage_d": np.zeros(1)})  # as the master does at start
+    unit.start()
     for k in range(50):
         unit.set_inputs({"theta_d": theta0, "stage_d": np.zeros(1)})
         unit.do_step(k * MS, MS)
