@@ -12,6 +12,7 @@ for h = 0.1 differ from 0.1 in the last bits.
 from __future__ import annotations
 
 import logging
+import re
 import zipfile
 
 import fmpy
@@ -20,7 +21,7 @@ import pytest
 from thirdparty_build import build
 from thirdparty_models import MODELS
 
-from cosim.errors import ScenarioError
+from cosim.errors import ScenarioError, WiringError
 from cosim.execution import Execution
 from cosim.recording import read_csv
 from cosim.run import run_plan
@@ -43,6 +44,19 @@ def run_scenario(tmp_path, units: str, stop: float, step: float, extra: str = ""
 
 def reference(path, stop: float, step: float, **kw):
     return fmpy.simulate_fmu(str(path), step_size=step, output_interval=step, stop_time=stop, **kw)
+
+
+def rewritten(path, folder, xml=lambda x: x, drop: str | None = None):
+    """A copy of FMU `path` in `folder` with its modelDescription passed through `xml` and
+    the entries under `drop` left out."""
+    out = folder / path.name
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(out, "w") as zout:
+        for info in zin.infolist():
+            if drop and info.filename.startswith(drop):
+                continue
+            data = zin.read(info)
+            zout.writestr(info, xml(data) if info.filename == "modelDescription.xml" else data)
+    return out
 
 
 def _column(ref, name: str, size: int) -> np.ndarray:
@@ -217,11 +231,7 @@ def test_fmu_log_messages_reach_the_run_log_with_category_and_status(version, ca
 @pytest.mark.parametrize("version", BOTH)
 def test_an_fmu_missing_its_resources_fails_at_setup_with_its_message(version, tmp_path):
     path = build("integrator", version)
-    bare = tmp_path / path.name
-    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(bare, "w") as zout:
-        for info in zin.infolist():
-            if not info.filename.startswith("resources/"):
-                zout.writestr(info, zin.read(info))
+    bare = rewritten(path, tmp_path, drop="resources/")
     unit = FmuUnit("int", bare)
     with pytest.raises(
         FmiCallError, match=r"Instantiate.*cannot read the gain from .*resources/gain.txt"
@@ -394,3 +404,88 @@ def test_element_selections_are_checked_for_size_before_running(tmp_path, connec
     with pytest.raises(ScenarioError) as err:
         plan_scenario(path, [ss.parent.parent])
     assert any(message in p.message for p in err.value.problems), err.value.problems
+
+
+def test_a_typed_port_crossing_computers_is_refused_before_running(tmp_path):
+    """The link's wire carries float64: an Int32 crossing partitions is refused, naming it."""
+    stair, integ = build("stair", 2), build("integrator", 2)
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        f"time: {{stop: 1}}\nunits:\n  stair: {{kind: fmu, path: {stair}}}\n"
+        f"  int: {{kind: fmu, path: {integ}}}\nconnections:\n  - stair.counter -> int.u\n"
+        "partitions: {a: [stair], b: [int]}\n"
+    )
+    with pytest.raises(ScenarioError) as err:
+        plan_scenario(path, [stair.parent.parent])
+    (problem,) = [p for p in err.value.problems if "links carry float64" in p.message]
+    assert "stair.counter is int32 and crosses from partition a to b" in problem.message
+
+
+def test_an_fmi3_instantiation_token_mismatch_fails_at_setup_naming_the_call(tmp_path):
+    path = build("dahlquist", 3)
+    bad = rewritten(
+        path,
+        tmp_path,
+        lambda xml: re.sub(rb'instantiationToken="[^"]+"', b'instantiationToken="{0}"', xml),
+    )
+    with pytest.raises(
+        FmiCallError, match="fmi3InstantiateCoSimulation returned fmi3Error: .*mismatch"
+    ):
+        FmuUnit("d", bad).setup({}, 0)
+
+
+def test_an_fmu_without_variable_steps_is_never_given_a_shorter_last_step(tmp_path):
+    """canHandleVariableCommunicationStepSize="false": a run its period does not divide is
+    refused before it starts (the master would otherwise shorten the last step)."""
+    path = build("dahlquist", 2)
+    flag = b'canHandleVariableCommunicationStepSize="'
+    fixed = rewritten(path, tmp_path, lambda xml: xml.replace(flag + b'true"', flag + b'false"'))
+    assert FmuUnit("d", fixed).describe().fixed_step
+    assert not FmuUnit("d", path).describe().fixed_step
+    system = SystemStructure()
+    system.add(FmuUnit("d", fixed), 125_000_000)
+    with pytest.raises(WiringError, match=r"does not divide the run .* \(fixed_step\)"):
+        Execution(system, 0, 1_100_000_000)
+
+
+def test_a_run_writes_the_fmus_log_into_its_results_folder(tmp_path):
+    """logging_on: the ball's event messages land in results/fmu.log with the communication
+    point, the unit, category and status; a run whose FMUs log nothing has no fmu.log."""
+    path = build("bouncing", 3)
+    units = f"  ball: {{kind: fmu, path: {path}, options: {{logging_on: true}}}}\n"
+    run_scenario(tmp_path, units, 1.0, 1 / 64)
+    lines = (tmp_path / "out" / "fmu.log").read_text().splitlines()
+    assert lines[0] == "0.4375 s cosim.fmu.ball [logEvents] OK: bounce 1 at t = 0.452 s"
+    quiet = tmp_path / "quiet"
+    quiet.mkdir()
+    run_scenario(quiet, f"  ball: {{kind: fmu, path: {path}}}\n", 1.0, 1 / 64)
+    assert not (quiet / "out" / "fmu.log").exists()
+
+
+@pytest.mark.parametrize("version", BOTH)
+def test_recorded_csv_keeps_every_type_exact(tmp_path, version):
+    """Through a scenario and the CSV: Int64 2**53 + 1 doubled and a UInt64 near 2**64 are
+    written as exact integers, equal to fmpy's values; every column of the last row."""
+    path = build("feedthrough", version)
+    inputs = "{i32_in: 7, bool_in: true, enum_in: 3"
+    inputs += ", i64_in: 9007199254740993, u64_in: 1}" if version == 3 else "}"
+    units = f"  ft:\n    kind: fmu\n    path: {path}\n    inputs: {inputs}\n"
+    run_scenario(tmp_path, units, 0.5, 0.125)
+    header, *rows = (tmp_path / "out" / "timeseries.csv").read_text().splitlines()
+    last = dict(zip(header.split(","), rows[-1].split(","), strict=True))
+    starts = {"i32_in": 7, "bool_in": True, "enum_in": 3}
+    if version == 3:
+        starts |= {"i64_in": 9007199254740993, "u64_in": 1}
+    ref = reference(path, 0.5, 0.125, start_values=starts)[-1]
+    for column, text in last.items():
+        if column == "time":
+            continue
+        want = ref[column.split(".")[1]]
+        if isinstance(want, float | np.floating):
+            assert float(text) == float(want), column
+        else:
+            assert int(text) == int(want), column
+    if version == 3:
+        assert last["ft.i64_out"] == str(2 * 9007199254740993)
+        assert last["ft.u64_out"] == "18446744073709551558"
+    assert last["ft.bool_out"] == "0"  # true xor true, written as 0 / 1
