@@ -235,7 +235,7 @@ def _export(args: argparse.Namespace) -> int:
 
 def _list(args: argparse.Namespace) -> int:
     from controllers import registry
-    from cosim.units.kinds import KINDS
+    from cosim.units.kinds import KINDS, NO_KINDS
 
     print("controllers (cosim export NAME; scenario kind: controller):")
     available = registry.available()
@@ -245,6 +245,8 @@ def _list(args: argparse.Namespace) -> int:
     print("unit kinds (scenario units.<name>.kind):")
     for name, kind in KINDS.items():
         print(f"  {name:15s} {kind.summary}")
+    if not KINDS:
+        print(f"  none: {NO_KINDS}")
     return EXIT_OK
 
 

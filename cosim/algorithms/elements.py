@@ -29,8 +29,8 @@ class Selected:
     def read(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
         return self.slot.read(port, t_ns, delayed)[self.index]
 
-    def initial_value(self, port: str, known: set[str], reader_feedthrough: bool) -> Any:
-        value = self.slot.initial_value(port, known, reader_feedthrough)
+    def initial_value(self, port: str, known: set[str]) -> Any:
+        value = self.slot.initial_value(port, known)
         return None if value is None else value[self.index]
 
 
@@ -51,10 +51,10 @@ class Gathered:
             out[index] = source.read(src_port, t_ns, dl)
         return out
 
-    def initial_value(self, port: str, known: set[str], reader_feedthrough: bool) -> Any:
+    def initial_value(self, port: str, known: set[str]) -> Any:
         out, found = self.base.copy(), False
         for index, source, src_port, _ in self.parts:
-            value = source.initial_value(src_port, known, reader_feedthrough)
+            value = source.initial_value(src_port, known)
             if value is not None:
                 out[index] = value
                 found = True

@@ -15,12 +15,11 @@ Initialisation propagates initial values in dependency order before the first st
 does so before `start_simulation`): units without feedthrough report their initial outputs
 after setup (their state: valid at the start by definition) and every reader gets them; then
 feedthrough units get their connected inputs and start, in topological order, and pass their
-outputs on to feedthrough readers. A unit without feedthrough does not get a feedthrough
-unit's output before its own start: that output is first computed by the step at the start
-time (before it, an FMU reports placeholders), and a plant would integrate from it (its
-initial acceleration); it starts from its initial inputs and sees the value at its first step.
-A source that has not started when a reader does (a `delay` back up the order) leaves the
-start value.
+outputs (valid at the start time once started: the exported FMUs compute them in
+initialisation mode) on to their readers; units without feedthrough start last, with every
+connected input at its start-time value, so a plant's initial acceleration comes from the
+command valid at the start. A source that has not started when a reader does (a `delay` back
+up the order) leaves the start value.
 
 An early stop (a unit raising cosim.unit.StopRequested from do_step at t) makes t the stop
 instant: the requester's outputs are read as after any step, the units still due at t step as
@@ -85,11 +84,9 @@ class _Slot:
             return self.prev_outputs[port]
         return self.outputs[port]
 
-    def initial_value(self, port: str, known: set[str], reader_feedthrough: bool) -> Any:
+    def initial_value(self, port: str, known: set[str]) -> Any:
         """What initialisation passes to a reader (module docstring), None if nothing yet."""
-        if self.name in known and (reader_feedthrough or not self.feedthrough):
-            return self.outputs[port]
-        return None
+        return self.outputs[port] if self.name in known else None
 
 
 class GaussSeidel(Algorithm):
@@ -198,7 +195,7 @@ class GaussSeidel(Algorithm):
         unit = slot.entry.unit
         values = {}
         for dst, src, port, _ in slot.sources:
-            value = src.initial_value(port, known, slot.feedthrough)
+            value = src.initial_value(port, known)
             if value is not None:
                 values[dst] = value
         if values:
