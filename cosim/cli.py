@@ -179,7 +179,14 @@ def _compare(
 ) -> int:
     from cosim.compare import run_comparison
 
-    results = run_comparison(plan, folder, progress, stop, fmt=fmt, jobs=jobs)
+    try:
+        results = run_comparison(plan, folder, progress, stop, fmt=fmt, jobs=jobs)
+    except CosimError:
+        # a variant failed: the others' tables are written (the folder was swapped in fresh,
+        # so comparison.md is this run's), shown before the error line
+        if (folder / "comparison.md").exists():
+            print((folder / "comparison.md").read_text().rstrip())
+        raise
     for name, r in results.items():
         print(f"{name}: {r.folder}/ ({r.real_time_factor:.1f}x real time)")
     print((folder / "comparison.md").read_text().rstrip())

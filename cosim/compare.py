@@ -39,21 +39,23 @@ def _label(plan: Plan, variant: str) -> str:
 
 
 def _in_turn(plan: Plan, into: Path, progress, stop_ns, fmt, say, jobs) -> dict:
+    """The variants one after the other: {name: (RunResult, None) or (None, its CosimError)}.
+
+    A variant that fails does not stop the others (their results are what the comparison is
+    for); an interruption (Ctrl-C, SIGTERM) stops them all at once."""
     from cosim.run import run_plan
 
-    return {
-        name: run_plan(
-            p,
-            into / slug(name),
-            progress,
-            stop_ns,
-            note=say,
-            fmt=fmt,
-            label=_label(plan, name),
-            inside=True,
-        )  # fmt: skip
-        for name, p in plan.variants.items()
-    }
+    outcomes: dict = {}
+    for name, p in plan.variants.items():
+        try:
+            result = run_plan(
+                p, into / slug(name), progress, stop_ns,
+                note=say, fmt=fmt, label=_label(plan, name), inside=True,
+            )  # fmt: skip
+            outcomes[name] = (result, None)
+        except CosimError as e:
+            outcomes[name] = (None, e)
+    return outcomes
 
 
 def _in_processes(plan: Plan, into: Path, progress, stop_ns, fmt, say, jobs) -> dict:
@@ -78,9 +80,9 @@ def _in_processes(plan: Plan, into: Path, progress, stop_ns, fmt, say, jobs) -> 
         }
         outcomes = {name: f.result() for name, f in futures.items()}
     for _, error in outcomes.values():
-        if error is not None:
-            raise error
-    return {name: result for name, (result, _) in outcomes.items()}
+        if error is not None and not isinstance(error, CosimError):
+            raise error  # an interruption or an internal error: not a variant's own failure
+    return outcomes
 
 
 def _run_variant(file, allow, name, folder, progress, stop_ns, fmt, label):
@@ -119,8 +121,10 @@ def run_comparison(
     The comparison folder is fresh and swapped in at the end like a run's (cosim.run), with
     one lock and one `.prev` for all its variants. `jobs` > 1 runs the variants in that many
     processes (each plans the scenario again from its file, so `plan` must be as planned from
-    it); every variant computes the same numbers either way. After a failure the variants
-    that ran stay, and the first failure in variant order is raised."""
+    it); every variant computes the same numbers either way. A variant that fails does not
+    stop the others: the tables and plots are made of the variants that completed, the
+    failed ones are listed with their cause in comparison.md/.json, and then the first
+    failure in variant order is raised (the run's exit code says it failed)."""
     from cosim.plots import plot_comparison
     from cosim.recording import read_recording
     from cosim.report import AnalysisPlan
@@ -132,26 +136,35 @@ def run_comparison(
     with ResultsFolder(folder, say) as rf:
         try:
             runs_of = _in_processes if jobs > 1 and len(plan.variants) > 1 else _in_turn
-            results = runs_of(plan, rf.path, progress, stop_ns, fmt, say, jobs)
+            outcomes = runs_of(plan, rf.path, progress, stop_ns, fmt, say, jobs)
         except BaseException:
-            rf.publish()  # the variants that ran stay, beside the failed one's manifest
+            rf.publish()  # the variants that ran stay, beside the interrupted one's manifest
             raise
+        results = {n: r for n, (r, e) in outcomes.items() if e is None}
+        failed = {n: e for n, (_, e) in outcomes.items() if e is not None}
         for r in results.values():  # their folders moved with the swap below
             r.folder = folder / r.folder.name
             r.csv = r.folder / r.csv.name
         runs = {name: r.metrics for name, r in results.items()}
         title = plan.scenario.description or plan.scenario.name
-        lines = [f"# {title}", "", f"Variants: {', '.join(results)}.", ""]
+        lines = [f"# {title}", "", f"Variants: {', '.join(results) or 'none completed'}.", ""]
+        lines += [f"Failed: {n}: {e}" for n, e in failed.items()] + ([""] if failed else [])
         for metric in cfg.tables:
-            if all(metric in m for m in runs.values()):
+            if runs and all(metric in m for m in runs.values()):
                 stats = tuple(plan.scenario.metrics[metric].stats)
                 lines += [comparison_table(runs, metric, stats=stats, title=metric), ""]
         (rf.path / "comparison.md").write_text("\n".join(lines))
-        summary = {"variants": {n: str(r.folder) for n, r in results.items()}, "metrics": runs}
+        summary = {
+            "variants": {n: str(r.folder) for n, r in results.items()},
+            "metrics": runs,
+            "failed": {n: str(e) for n, e in failed.items()},
+        }
         (rf.path / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
         recs = {n: read_recording(rf.path / r.folder.name / r.csv.name) for n, r in results.items()}
         for spec in AnalysisPlan.of(plan, stop_ns).plots:
-            if spec.name in cfg.plots:
+            if recs and spec.name in cfg.plots:
                 plot_comparison(recs, spec, rf.path)
         rf.publish()
+    for error in failed.values():
+        raise error
     return results

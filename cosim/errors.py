@@ -92,6 +92,9 @@ class UnitError(CosimError):
         self.cause = cause
         super().__init__(f"unit '{unit}' failed at t = {time_s:.9g} s: {cause}")
 
+    def __reduce__(self):  # across processes (comparison --jobs) the cause travels as its text
+        return (type(self), (self.unit, self.time_s, str(self.cause)))
+
 
 class ObserverError(CosimError):
     """An observer (recorder, progress, pacer) failed: the units are not to blame.

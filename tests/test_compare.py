@@ -70,3 +70,68 @@ def test_bad_variants_are_reported_before_running(tmp_path):
     paths = [p.path for p in err.value.problems]
     assert "compare.tables[0]" in paths
     assert "compare.variants.large: units.ref.parameters.amplitud" in paths
+
+
+FAILING = """
+name: cmp_fail
+time: {stop: 0.1 s, step: 1 ms}
+units:
+  src: {kind: table, options: {file: good.csv}}
+  robot: {kind: serial_robot}
+connections:
+  - src.y -> robot.tau_d
+metrics:
+  level: {signal: src.y, stats: [rms]}
+compare:
+  variants:
+    first: {}
+    broken: {units: {src: {options: {file: bad.csv}}}}
+    last: {}
+  tables: [level]
+"""
+
+
+def _torque_table(path, jump_at: float | None):
+    rows = ["time,a,b,c,d,e,f"]
+    for k in range(11):
+        t = 0.01 * k
+        value = "1e308" if jump_at is not None and t >= jump_at - 1e-12 else "0.1"
+        rows.append(",".join([f"{t:.2f}"] + [value] * 6))
+    path.write_text("\n".join(rows) + "\n")
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_failing_variant_does_not_stop_the_others(tmp_path, jobs):
+    from cosim.errors import UnitError
+
+    _torque_table(tmp_path / "good.csv", None)
+    _torque_table(tmp_path / "bad.csv", 0.05)  # the slope to 1e308 overflows: torque not finite
+    plan = plan_scenario(write(tmp_path, FAILING))
+    with pytest.raises(UnitError) as err:
+        run_comparison(plan, tmp_path / "out", progress=False, jobs=jobs)
+    assert err.value.unit == "src"
+    out = tmp_path / "out"
+    for name in ("first", "last"):  # the variant after the failed one ran too
+        manifest = json.loads((out / name / "manifest.json").read_text())
+        assert manifest["status"] == "completed"
+    broken = json.loads((out / "broken" / "manifest.json").read_text())
+    assert broken["status"] == "failed"
+    table = (out / "comparison.md").read_text()
+    assert "Variants: first, last." in table
+    assert "Failed: broken: unit 'src' failed" in table
+    summary = json.loads((out / "comparison.json").read_text())
+    assert set(summary["metrics"]) == {"first", "last"}
+    assert summary["failed"]["broken"] == str(err.value)
+
+
+def test_the_cli_shows_the_completed_variants_then_the_failure(tmp_path, capsys):
+    from cosim.cli import main
+
+    _torque_table(tmp_path / "good.csv", None)
+    _torque_table(tmp_path / "bad.csv", 0.05)
+    scenario = write(tmp_path, FAILING)
+    code = main(["run", str(scenario), "-o", str(tmp_path / "out"), "-q"])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "| Component | Index | first | last |" in captured.out
+    assert "unit 'src' failed at t = 0.04 s" in captured.err
