@@ -14,7 +14,8 @@
 # auto-tuned through a single neuron, a BP network or an RBF network: controllers/tuned_smc.py),
 # all from the task SMC's default gains. 20 s simulated, tables after the 10 s transient.
 # Known defect: the SN-SMC's gains ratchet up and its run diverges (non-finite transformer output
-# at 15.35 s with the AKF's S of pbvs_base.yaml), which stops the comparison (README, chapter 5).
+# at 15.35 s with the AKF's S of pbvs_base.yaml); the comparison tabulates the other three and
+# exits 1 naming it (README, chapter 5).
 extends: pbvs_base.yaml
 name: pbvs_case1
 description: PBVS Case 1 (section 5.6.3), sinusoid 0.5 rad/s, four controllers
