@@ -29,10 +29,16 @@ At the stop instant only feedthrough units due then step (their values AT the st
 without feedthrough never steps past the stop: when its period does not divide the run, its
 last step is shortened to end at the stop; a unit that declares `fixed_step` cannot, and such
 a run is refused before it starts (`check_stop`).
+
+FMU units with Float64 ports only, consecutive in the order at one period, are stepped by
+the native kernel (cosim.algorithms.native_runs, cosim.units.fmu_kernel): the same FMI calls
+on the same values, so the same results bit for bit, without the Python per call.
+`GaussSeidel(native=False)` (or AFP_COSIM_FMU_KERNEL=0) steps every unit from Python.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -41,12 +47,15 @@ from typing import Any
 import numpy as np
 
 from cosim.algorithms.base import Algorithm
+from cosim.algorithms import native_runs
 from cosim.algorithms.elements import Gathered, Selected
+from cosim.algorithms.native_runs import NativeRun
 from cosim.algorithms.ordering import step_order
 from cosim.errors import LinkError, RunStopped, UnitError
 from cosim.system import Connection, SystemStructure, UnitEntry
 from cosim.time import MAX_NS, format_ns, to_s
 from cosim.unit import EarlyStop, StopRequested
+from cosim.units import fmu_kernel
 
 # raised through as they are: a unit of a partition failed, the link to it, a stop request
 _PASS = (UnitError, LinkError, RunStopped)
@@ -89,10 +98,21 @@ class _Slot:
         return self.outputs[port] if self.name in known else None
 
 
+class _SharedSlot(_Slot):
+    """A slot whose outputs are views of the native kernel's buffers: reads hand out copies."""
+
+    def read(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
+        return _Slot.read(self, port, t_ns, delayed).copy()
+
+
 class GaussSeidel(Algorithm):
     """The multi-rate Gauss-Seidel scheduler; owns the slots of the units it was given."""
 
-    def __init__(self) -> None:
+    def __init__(self, native: bool | None = None) -> None:
+        if native is None:
+            native = os.environ.get("AFP_COSIM_FMU_KERNEL", "1") != "0"
+        self.native = native
+        self._items: list[tuple[NativeRun | None, list[_Slot]]] = []
         self.system = SystemStructure()
         self._slots: dict[str, _Slot] = {}
         self._order: list[_Slot] = []
@@ -180,6 +200,13 @@ class GaussSeidel(Algorithm):
                 if slot.feedthrough == feedthrough:
                     self._guard(slot, self.start_ns, self._start, slot, self._known)
                     self._known.add(slot.name)
+        lib = fmu_kernel.load() if self.native else None
+        self._items = native_runs.plan(self._order, lib)
+        for run, slots in self._items:
+            if run is not None:
+                for slot in slots:
+                    slot.__class__ = _SharedSlot
+                run.attach()
 
     def _setup(self, slot: _Slot) -> None:
         entry = slot.entry
@@ -210,15 +237,41 @@ class GaussSeidel(Algorithm):
     def step(self, t_ns: int, final: bool = False) -> None:
         slot = None
         try:
-            for slot in self._order:
-                stopping = final or self.stop_request is not None
-                if slot.next_ns == t_ns and (not stopping or slot.feedthrough):
-                    self._step(slot, t_ns)
+            for run, slots in self._items:
+                first = 0
+                if run is not None and run.attached:
+                    if final or self.stop_request is not None or not run.fits(t_ns, self._stop):
+                        run.detach()  # an instant the Python path steps (native_runs)
+                    else:
+                        failed = run.step(t_ns)
+                        if failed is None:
+                            continue
+                        first, phase, status = failed
+                        slot = slots[first]
+                        self._kernel_failed(run, slot, first, phase, status, t_ns)
+                        first += 1
+                for slot in slots[first:]:
+                    stopping = final or self.stop_request is not None
+                    if slot.next_ns == t_ns and (not stopping or slot.feedthrough):
+                        self._step(slot, t_ns)
         except _PASS:
             raise
         except Exception as e:
             assert slot is not None
             raise UnitError(slot.name, to_s(t_ns), f"{type(e).__name__}: {e}") from e
+
+    def _kernel_failed(
+        self, run: NativeRun, slot: _Slot, k: int, phase: int, status: int, t: int
+    ) -> None:
+        """Finish unit k's step as the Python path would after that call (module docstring
+        of cosim.units.fmu_kernel): an error with the FMU's log, or a requested stop."""
+        if phase != fmu_kernel.STEP:
+            raise run.units[k].error(phase, status)
+        terminate, last = run.kernel.stop_flags(k)
+        unit = slot.entry.unit
+        assert isinstance(unit, fmu_kernel.FmuUnit)
+        dt = slot.period_ns
+        self._finish(slot, t, dt, unit.kernel_stepped, status, terminate, last, t, dt)
 
     def _step(self, slot: _Slot, t: int) -> None:
         unit = slot.entry.unit
@@ -227,9 +280,14 @@ class GaussSeidel(Algorithm):
         dt = slot.period_ns
         if t + dt > self._stop and not slot.feedthrough:
             dt = self._stop - t  # the last step ends at the stop (module docstring)
+        self._finish(slot, t, dt, unit.do_step, t, dt)
+
+    def _finish(self, slot: _Slot, t: int, dt: int, call: Callable[..., None], *args: Any) -> None:
+        """Make the step's call (do_step, or the kernel's outcome), then read the outputs."""
+        unit = slot.entry.unit
         end = t + dt
         try:
-            unit.do_step(t, dt)
+            call(*args)
         except StopRequested as request:
             end = t + dt if request.at_ns is None else request.at_ns
             if not t <= end <= t + dt:
@@ -276,9 +334,9 @@ class GaussSeidel(Algorithm):
         book = {
             n: (
                 s.next_ns,
-                dict(s.outputs),
+                {p: np.array(v) for p, v in s.outputs.items()},
                 (s.out_time, s.state_time),
-                dict(s.prev_outputs),
+                {p: np.array(v) for p, v in s.prev_outputs.items()},
                 s.steps,
             )
             for n, s in self._slots.items()
@@ -300,6 +358,10 @@ class GaussSeidel(Algorithm):
                 dict(prev),
                 steps,
             )
+        for run, _ in self._items:
+            if run is not None:
+                run.attached = False
+                run.attach()  # the restored values into the kernel's buffers
 
     @staticmethod
     def _guard(slot: _Slot, t: int, fn: Callable[..., None], *args: Any) -> None:

@@ -13,16 +13,13 @@ Python path below writes the same bytes, slower.
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import shutil
 import subprocess
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from cosim import native
 from cosim.time import NS_PER_S
 
 SLOT = 32  # bytes per formatted value (the longest repr of a float64 is 24)
@@ -136,41 +133,11 @@ def load_kernel() -> ctypes.CDLL | None:
         return _KERNEL[0]
     lib = None
     try:
-        lib = _load(_build())
+        lib = _load(native.build(SOURCE))
     except (OSError, subprocess.SubprocessError):
         lib = None
     _KERNEL.append(lib)
     return lib
-
-
-def cache_dir() -> Path:
-    """`$AFP_COSIM_NATIVE_CACHE`, else `afp-cosim/` in the user's cache folder."""
-    env = os.environ.get("AFP_COSIM_NATIVE_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "afp-cosim"
-
-
-def _build() -> Path:
-    source = SOURCE.read_bytes()
-    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise OSError("no C compiler")
-    flags = ["-O2", "-shared", "-fPIC", "-std=c11"]
-    key = hashlib.sha256(source + " ".join([cc, *flags]).encode()).hexdigest()[:16]
-    target = cache_dir() / f"csvfmt-{key}.so"
-    if target.is_file():
-        return target
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-        built = Path(tmp) / target.name
-        subprocess.run(
-            [cc, *flags, "-o", str(built), str(SOURCE), "-lm"],
-            check=True, capture_output=True, timeout=120,
-        )  # fmt: skip
-        os.replace(built, target)  # atomic: a concurrent build leaves one whole file
-    return target
 
 
 def _load(path: Path) -> ctypes.CDLL:

@@ -295,6 +295,11 @@ class FmiApi:
     def do_step(self, t: float, h: float) -> StepResult | None:
         raise NotImplementedError
 
+    def step_outcome(self, status: int, terminate: bool, last: float) -> StepResult | None:
+        """What a doStep that returned `status` means (FMI 3: with its terminateSimulation
+        and lastSuccessfulTime); FmiCallError for a failure."""
+        raise NotImplementedError
+
     def get_state(self, state: c_void_p) -> c_void_p:
         self.call(f"{self.prefix}GetFMU{self._st}", byref(state))
         return state
@@ -389,14 +394,16 @@ class Fmi2Api(FmiApi):
     def do_step(self, t: float, h: float) -> StepResult | None:
         """None when the step completed; a StepResult when the FMU asks to end (fmi2Discard
         with fmi2Terminated true, FMI 2.0 4.2.3); any other Discard stays an error."""
-        status = self.function("fmi2DoStep")(self.c, t, h, 1)
+        return self.step_outcome(self.function("fmi2DoStep")(self.c, t, h, 1), False, 0.0)
+
+    def step_outcome(self, status: int, terminate: bool, last: float) -> StepResult | None:
         if status <= 1:
             return None
         if status == DISCARD:
-            flag, last = c_int(), c_double()
+            flag, at = c_int(), c_double()
             if self.function("fmi2GetBooleanStatus")(self.c, 3, byref(flag)) <= 1 and flag.value:
-                self.call("fmi2GetRealStatus", 2, byref(last))  # fmi2LastSuccessfulTime
-                return StepResult(True, last.value)
+                self.call("fmi2GetRealStatus", 2, byref(at))  # fmi2LastSuccessfulTime
+                return StepResult(True, at.value)
         raise self.error("fmi2DoStep", status)
 
 
@@ -451,7 +458,10 @@ class Fmi3Api(FmiApi):
         """None when the step completed; a StepResult when the FMU sets terminateSimulation
         (FMI 3.0 4.2.4: the importer ends the simulation at lastSuccessfulTime)."""
         ev, term, early, last = self._refs
-        self.call("fmi3DoStep", t, h, False, ev, term, early, last)
-        if self._terminate.value:
-            return StepResult(True, self._last.value)
-        return None
+        status = self.function("fmi3DoStep")(self.c, t, h, False, ev, term, early, last)
+        return self.step_outcome(status, self._terminate.value, self._last.value)
+
+    def step_outcome(self, status: int, terminate: bool, last: float) -> StepResult | None:
+        if status > 1:
+            raise self.error("fmi3DoStep", status)
+        return StepResult(True, last) if terminate else None

@@ -281,6 +281,22 @@ class FmuUnit(Unit):
         if result is not None:
             self._request_stop(result, t_ns, dt_ns)
 
+    # --- hooks of the native stepping kernel (cosim.units.fmu_kernel) ---
+    def kernel_blocks(self) -> tuple[FmiApi, _Block, _Block, _Block]:
+        """The API and the input, direct-output and after-step blocks the kernel steps on."""
+        return self._fmi, self._inputs, self._direct, self._after
+
+    def kernel_stepped(
+        self, status: int, terminate: bool, last: float, t_ns: int, dt_ns: int
+    ) -> None:
+        """The kernel set the inputs, got the direct outputs (into this unit's arrays) and
+        made doStep(t, dt) with this `status`: what do_step does with its result."""
+        self._dirty = False
+        self._direct_fresh = True
+        result = self._fmi.step_outcome(status, terminate, last)
+        if result is not None:
+            self._request_stop(result, t_ns, dt_ns)
+
     def _request_stop(self, result: StepResult, t_ns: int, dt_ns: int) -> None:
         """The FMU asks to end the simulation (FMI 2.0 4.2.3 fmi2Terminated, FMI 3.0 4.2.4
         terminateSimulation). It is not stepped again. A step that completed ends the run at
