@@ -63,9 +63,18 @@ class SystemStructure:
         self.units[unit.name] = entry
         return entry
 
-    def connect(self, src: str, src_port: str, dst: str, dst_port: str, delay: bool = False):
+    def connect(
+        self,
+        src: str,
+        src_port: str,
+        dst: str,
+        dst_port: str,
+        delay: bool = False,
+        src_elements: tuple[int, ...] | None = None,
+        dst_elements: tuple[int, ...] | None = None,
+    ):
         """Add a connection after checking names and sizes (WiringError says what is wrong)."""
-        conn = Connection(src, src_port, dst, dst_port, delay)
+        conn = Connection(src, src_port, dst, dst_port, delay, src_elements, dst_elements)
         problems = check_connection(self, conn)
         if problems:
             raise WiringError("; ".join(problems))

@@ -46,8 +46,8 @@ from typing import Any
 
 import numpy as np
 
-from cosim.algorithms.base import Algorithm
 from cosim.algorithms import native_runs
+from cosim.algorithms.base import Algorithm
 from cosim.algorithms.elements import Gathered, Selected
 from cosim.algorithms.native_runs import NativeRun
 from cosim.algorithms.ordering import step_order
@@ -268,8 +268,7 @@ class GaussSeidel(Algorithm):
         if phase != fmu_kernel.STEP:
             raise run.units[k].error(phase, status)
         terminate, last = run.kernel.stop_flags(k)
-        unit = slot.entry.unit
-        assert isinstance(unit, fmu_kernel.FmuUnit)
+        unit = run.units[k].unit
         dt = slot.period_ns
         self._finish(slot, t, dt, unit.kernel_stepped, status, terminate, last, t, dt)
 

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from cosim.algorithms.elements import Gathered, Selected
-from cosim.units.fmu_kernel import Copy, Kernel, KernelUnit, ineligible
+from cosim.units.fmu_kernel import Copy, Kernel, KernelUnit, fmu_of, ineligible
 
 # (input array, its elements, source, output port, delayed): read in Python before a step
 _Feed = tuple[np.ndarray, Any, Any, str, bool]
@@ -66,7 +66,7 @@ class NativeRun:
         self.slots = slots
         self.period = slots[0].period_ns
         self.h = self.period / 1e9
-        self.units = [KernelUnit(s.entry.unit) for s in slots]
+        self.units = [KernelUnit(fmu) for s in slots if (fmu := fmu_of(s.entry.unit))]
         self._index = {s.name: k for k, s in enumerate(slots)}
         self.feeds: list[_Feed] = []
         self._bases: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
@@ -154,10 +154,11 @@ class NativeRun:
     def attach(self) -> None:
         """The slots' values into the kernel's buffers (current: 0), the slots onto them."""
         for slot, unit in zip(self.slots, self.units, strict=True):
-            values = [{p: np.array(v) for p, v in d.items()} for d in (slot.outputs, slot.prev_outputs)]
-            for views, held in zip(unit.views, values, strict=True):
+            held = (slot.outputs, slot.prev_outputs)
+            values = [{p: np.array(v) for p, v in d.items()} for d in held]
+            for views, copies in zip(unit.views, values, strict=True):
                 for port, view in views.items():
-                    view[:] = held[port]
+                    view[:] = copies[port]
             slot.outputs, slot.prev_outputs = unit.views
         for flat, index, base in self._bases:
             flat[index] = base

@@ -57,6 +57,12 @@ class ControllerUnit(Unit):
     def supports_state(self) -> bool:  # type: ignore[override]
         return True
 
+    @property
+    def fmu(self) -> Unit | None:
+        """The FMU unit this unit delegates every call to (after setup): the native
+        stepping kernel (cosim.units.fmu_kernel) steps it directly."""
+        return self._fmu
+
     def _unit(self) -> Unit:
         if self._fmu is None:
             raise RuntimeError("controller unit used before setup")

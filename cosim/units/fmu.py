@@ -282,9 +282,10 @@ class FmuUnit(Unit):
             self._request_stop(result, t_ns, dt_ns)
 
     # --- hooks of the native stepping kernel (cosim.units.fmu_kernel) ---
-    def kernel_blocks(self) -> tuple[FmiApi, _Block, _Block, _Block]:
-        """The API and the input, direct-output and after-step blocks the kernel steps on."""
-        return self._fmi, self._inputs, self._direct, self._after
+    def kernel_blocks(self) -> tuple[FmiApi | None, _Block, _Block, _Block]:
+        """The API (None before setup) and the input, direct-output and after-step blocks
+        the kernel steps on."""
+        return self._api, self._inputs, self._direct, self._after
 
     def kernel_stepped(
         self, status: int, terminate: bool, last: float, t_ns: int, dt_ns: int

@@ -7,9 +7,10 @@ same arrays as FmuUnit (cosim/units/fmu.py), and copies the connections between 
 the run itself; the scheduler (cosim.algorithms.native_runs) decides which runs of units it steps
 and which buffer each connection reads, and keeps its bookkeeping in Python.
 
-Eligible: an FmuUnit whose every input and output is a Float64 (FMI 2 Real) port. The
-results are the same bits as the Python path: the same doubles go through the same calls.
-Without a C compiler `load()` gives None and the scheduler uses the Python path only.
+Eligible: an FmuUnit (or a unit delegating to one, `fmu_of`) whose every input and output
+is a Float64 (FMI 2 Real) port. The results are the same bits as the Python path: the same
+doubles go through the same calls. Without a C compiler `load()` gives None and the
+scheduler uses the Python path only.
 """
 
 from __future__ import annotations
@@ -69,11 +70,24 @@ def load() -> Any:
     return _LIB[0]
 
 
+def fmu_of(unit: Unit) -> FmuUnit | None:
+    """The FmuUnit that `unit` is, or delegates every call to (`unit.fmu`), else None."""
+    if isinstance(unit, FmuUnit):
+        return unit
+    inner = getattr(unit, "fmu", None)
+    return inner if isinstance(inner, FmuUnit) else None
+
+
 def ineligible(unit: Unit) -> str | None:
     """Why the kernel cannot step `unit` (None: it can)."""
-    if not isinstance(unit, FmuUnit):
+    fmu = fmu_of(unit)
+    if fmu is None:
         return "not an FMU"
-    for block in unit.kernel_blocks()[1:]:
+    unit = fmu
+    api, *blocks = unit.kernel_blocks()
+    if api is None:
+        return "not set up"
+    for block in blocks:
         if len(block.groups) > 1 or any(not g[0].endswith(_FLOAT) for g in block.groups):
             return "has ports other than Float64"
         if any(np.dtype(dt) != np.float64 for _, _, dt in block.where.values()):
@@ -88,6 +102,7 @@ class KernelUnit:
     def __init__(self, unit: FmuUnit):
         self.unit = unit
         api, inputs, direct, after = unit.kernel_blocks()
+        assert api is not None, "set up before planning"
         self.api = api
         self.inputs: dict[str, tuple[np.ndarray, slice]] = {
             name: (view, s) for name, (view, s, _) in inputs.where.items()
@@ -99,25 +114,25 @@ class KernelUnit:
             self.offsets[n] = slice(nv_d + s.start, nv_d + s.stop)
         self.buffers = (np.zeros(nv_d + nv_a), np.zeros(nv_d + nv_a))
         self.views = tuple({n: b[s] for n, s in self.offsets.items()} for b in self.buffers)
-        self.struct = s = _UnitC()
-        s.c, s.version = api.c, api.version
-        s.step = _address(api.function(f"{api.prefix}DoStep"))
+        self.struct = st = _UnitC()
+        st.c, st.version = api.c, api.version
+        st.step = _address(api.function(f"{api.prefix}DoStep"))
         self._keep: list[Any] = []
         if inputs.groups:
             get_name, set_name, args = inputs.groups[0]
-            s.set = _address(api.function(set_name))
-            s.in_vr, s.n_in, s.in_val = args[0], args[1], ctypes.addressof(args[2])
-            s.nv_in = len(args[2])
+            st.set = _address(api.function(set_name))
+            st.in_vr, st.n_in, st.in_val = args[0], args[1], ctypes.addressof(args[2])
+            st.nv_in = len(args[2])
         for block, prefix in ((direct, "d"), (after, "a")):
             if block.groups:
                 get_name, _, args = block.groups[0]
-                s.get = _address(api.function(get_name))
-                setattr(s, f"{prefix}_vr", args[0])
-                setattr(s, f"n_{prefix}", args[1])
-                setattr(s, f"nv_{prefix}", len(args[2]))
+                st.get = _address(api.function(get_name))
+                setattr(st, f"{prefix}_vr", args[0])
+                setattr(st, f"n_{prefix}", args[1])
+                setattr(st, f"nv_{prefix}", len(args[2]))
                 if prefix == "d":
-                    s.d_val = ctypes.addressof(args[2])
-        s.buf0, s.buf1 = (b.ctypes.data for b in self.buffers)
+                    st.d_val = ctypes.addressof(args[2])
+        st.buf0, st.buf1 = (b.ctypes.data for b in self.buffers)
 
     def set_copies(self, copies: list[Copy], do_set: bool) -> None:
         array = (Copy * len(copies))(*copies)
