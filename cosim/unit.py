@@ -49,7 +49,10 @@ it finishes the stop instant (the feedthrough units still due at t step, nothing
 t), so the last row holds every unit at t by the one read rule, like every other row; then it
 calls `end()` on every unit, analyses the results, and the run ends `terminated` naming the
 unit, the instant and the reason. The unit is not stepped again. Raised from any other method,
-or with at_ns outside [t, t + dt], it is a failure like any other exception.
+or with at_ns outside [t, t + dt], it is a failure like any other exception. A unit that may
+ask declares `may_stop` in its description: a split run then carries the request to the other
+partitions, which end at the same instant (cosim.links.partition); an undeclared request ends
+only its own partition, and the merged run is `failed`, never silently different.
 
 Failure contract: any other exception raised by a unit method makes the unit broken. The
 master wraps it in `UnitError(unit, time, cause)`, stops the run, calls `end()` on every unit
@@ -144,6 +147,7 @@ class UnitDescription:
     fixed_step: bool = False  # True: do_step only with dt = period (no shortened last step)
     state_outputs: tuple[str, ...] = ()  # of a feedthrough unit: its ports valid at t + dt
     unsettable: Mapping[str, str] = field(default_factory=dict)  # name -> why it is not settable
+    may_stop: bool = False  # do_step may raise StopRequested (a split run carries it: links)
 
     def is_state_output(self, name: str) -> bool:
         """True when output `name` is valid at t + dt after do_step(t, dt) (module docstring)."""

@@ -191,7 +191,7 @@ def coulomb_friction(mbs: exu.MainSystem, tree: int, fc: np.ndarray, eps: float)
     recording = esym.GetRecording()
     esym.SetRecording(True)
     try:
-        args = [
+        args: list[Any] = [
             mbs,
             esym.Real("t", 0.0),
             esym.Real("itemNumber", 0),

@@ -28,23 +28,23 @@ from cosim.links.exchange import Crossing, Exchange
 from cosim.scenario.apply import Plan
 from cosim.scenario.partitions import Layout
 from cosim.system import SystemStructure
-from cosim.units.remote import ProxyUnit, ServedUnit
+from cosim.units.remote import STOP_PORT, ProxyUnit, ServedUnit
 
 
 def crossings(system: SystemStructure, owner: dict[str, str]) -> list[Crossing]:
     """Every unit with an output read in another partition: ports and reading partitions.
 
-    An event that stops the run is read by every partition (its `raised` and `at`): each
-    must end at the instant it was raised, at its place in the step order, as one process
-    does; its proxy there raises the stop (cosim.units.remote)."""
+    A unit that may ask the run to stop (`may_stop`: an event with `action: stop`, an FMU
+    that may terminate) is read by every partition through its stop channel (STOP_PORT,
+    after its real ports): each must end at the instant the unit asked, at its place in the
+    step order, as one process does; its proxy there raises the stop (cosim.units.remote)."""
     found: dict[str, Crossing] = {}
     parts = list(dict.fromkeys(owner.values()))
     for name, entry in system.units.items():
-        d = entry.description
-        if d.kind == "event" and d.info.get("stop"):
+        if entry.description.may_stop:
             others = [p for p in parts if p != owner[name]]
             if others:
-                found[name] = Crossing(name, owner[name], [("raised", 1), ("at", 1)], others)
+                found[name] = Crossing(name, owner[name], [], others)
     for c in system.connections:
         src_part, dst_part = owner[c.src], owner[c.dst]
         if src_part == dst_part:
@@ -57,6 +57,8 @@ def crossings(system: SystemStructure, owner: dict[str, str]) -> list[Crossing]:
     for x in found.values():  # ports in the unit's own order: the same on both sides
         order = [p.name for p in system.units[x.unit].description.outputs]
         x.ports.sort(key=lambda p: order.index(p[0]))
+        if system.units[x.unit].description.may_stop:
+            x.ports.append(STOP_PORT)
     return list(found.values())
 
 

@@ -105,6 +105,7 @@ class EventUnit(Unit):
             ),
             feedthrough=True,
             kind="event",
+            may_stop=self.stop,
             info={
                 "when": self.condition.text if self.condition else None,
                 "at_ns": self.at_ns,

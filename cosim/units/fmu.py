@@ -169,6 +169,7 @@ class FmuUnit(Unit):
             unsettable=dict(self._unsettable),
             fixed_step=not self.md.coSimulation.canHandleVariableCommunicationStepSize,
             kind="fmu",
+            may_stop=True,
             info={
                 "path": str(self.path),
                 "fmi_version": self.md.fmiVersion,

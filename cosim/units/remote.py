@@ -10,16 +10,19 @@ ProxyUnit
     `get_outputs()` returns a LazyOutputs for call m: the values are fetched from the owner the
     first time the master reads one of them, and the master waits there (the same Gauss-Seidel
     position as in one process, so the numbers are the same bit for bit). Outputs the master
-    never reads never cross. The proxy of an event that stops the run fetches the outputs of
-    each step at once and raises the stop where the event raised it (cosim.unit, early stop),
-    so every partition ends at that instant. A proxy with no ports (a remote unit nothing
+    never reads never cross. The proxy of a unit that may ask the run to stop (`may_stop`)
+    fetches its stop channel (STOP_PORT: raised, the instant asked) after each step and raises
+    the stop where the real unit raised it (cosim.unit, early stop), so every partition ends
+    at that instant. A proxy with no ports (a remote unit nothing
     here reads) only keeps the instants of the whole system, so that every partition records
     at the same instants.
 
 ServedUnit
     Wraps a local unit; forwards every call; after each `get_outputs()` hands the crossing
     ports to the Exchange (which answers pending and future requests), and fails the step if a
-    peer was lost. Attribute reads fall through to the wrapped unit (cosim.units.forward).
+    peer was lost. A stop the unit asks for (StopRequested from do_step) is passed on as it
+    is and goes out on the stop channel with the outputs of that step. Attribute reads fall
+    through to the wrapped unit (cosim.units.forward).
 """
 
 from __future__ import annotations
@@ -32,6 +35,10 @@ import numpy as np
 from cosim.unit import StopRequested, Unit, UnitDescription
 from cosim.units.events import stop_reason
 from cosim.units.forward import Forwarding
+
+# the stop channel of a unit that may stop: [1 if it asked to stop at this step, the instant
+# asked in ns] (float64 carries ns exactly up to 2^53 ns, 104 days)
+STOP_PORT = ("@stop", 2)
 
 
 class Exchange(Protocol):
@@ -61,7 +68,8 @@ class LazyOutputs(dict):
             values = self._proxy.exchange.fetch(self._proxy.name, self._m)
             k = 0
             for port, size in self._proxy.ports:
-                super().__setitem__(port, values[k : k + size].copy())
+                if port != STOP_PORT[0]:
+                    super().__setitem__(port, values[k : k + size].copy())
                 k += size
             self._filled = True
 
@@ -133,8 +141,14 @@ class ProxyUnit(Unit):
             info={"partition": owner, "kind": real.kind},
         )
         self._calls = 0
-        self._stops = real.kind == "event" and bool(real.info.get("stop"))
-        self._reason = stop_reason(name, real.info.get("when"), real.info.get("at_ns"))
+        names = [p for p, _ in ports]
+        self._stop_at = (  # offset of the stop channel in the fetched values
+            sum(n for _, n in ports[: names.index(STOP_PORT[0])]) if STOP_PORT[0] in names else None
+        )
+        if real.kind == "event":
+            self._reason = stop_reason(name, real.info.get("when"), real.info.get("at_ns"))
+        else:
+            self._reason = f"{name} (partition {owner}) asked to stop"
         self._raised = False
 
     def describe(self) -> UnitDescription:
@@ -149,11 +163,11 @@ class ProxyUnit(Unit):
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         self.exchange.note_time(t_ns)
-        if self._stops:  # the outputs of this step: raised, at
-            raised = self.exchange.fetch(self.name, self._calls)[0] > 0.5
-            if raised and not self._raised:  # the event latches: its first raised step
+        if self._stop_at is not None:  # the stop channel of this step: raised, at
+            raised, at = self.exchange.fetch(self.name, self._calls)[self._stop_at :][:2]
+            if raised > 0.5 and not self._raised:  # the unit is not stepped after its stop
                 self._raised = True
-                raise StopRequested(self._reason, at_ns=t_ns)
+                raise StopRequested(self._reason, at_ns=int(at))
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         out = LazyOutputs(self, self._calls)
@@ -170,24 +184,35 @@ class ServedUnit(Forwarding):
         self.exchange = exchange
         self._calls = 0
         self._t = 0
+        self._channel = any(p == STOP_PORT[0] for p, _ in ports)
+        self._stop = _NO_STOP
 
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
-        self._calls, self._t = 0, start_ns
+        self._calls, self._t, self._stop = 0, start_ns, _NO_STOP
         self.inner.setup(parameters, start_ns)
 
     def do_step(self, t_ns: int, dt_ns: int) -> None:
         self._t = t_ns
-        self.inner.do_step(t_ns, dt_ns)
+        try:
+            self.inner.do_step(t_ns, dt_ns)
+        except StopRequested as request:
+            end = t_ns + dt_ns if request.at_ns is None else request.at_ns
+            self._stop = np.array([1.0, float(end)])
+            raise
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         out = self.inner.get_outputs()
-        self.exchange.produced(self.name, self._calls, self._t, out)
+        served = {**out, STOP_PORT[0]: self._stop} if self._channel else out
+        self.exchange.produced(self.name, self._calls, self._t, served)
         self._calls += 1
         return out
 
     def save_state(self) -> Any:
-        return self.inner.save_state(), self._calls, self._t
+        return self.inner.save_state(), self._calls, self._t, self._stop
 
     def restore_state(self, state: Any) -> None:
-        inner, self._calls, self._t = state
+        inner, self._calls, self._t, self._stop = state
         self.inner.restore_state(inner)
+
+
+_NO_STOP = np.zeros(2)
