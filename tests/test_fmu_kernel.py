@@ -209,3 +209,18 @@ def test_without_a_c_compiler_there_is_no_kernel_and_the_python_path_steps(tmp_p
     assert native.load(fmu_kernel.SOURCE) is None
     slots = [type("S", (), {"entry": None})()]
     assert native_runs.plan(slots, None) == [(None, slots)]
+
+
+def test_a_wrapper_that_adds_a_duty_is_never_bypassed_by_the_kernel():
+    """A served or event-wrapped unit forwards attribute reads to the unit it wraps; the
+    kernel must not reach through it (its get_outputs hands values to other partitions)."""
+    from cosim.units.forward import Forwarding
+
+    inner = FmuUnit("i", build("integrator", 2))
+    try:
+        inner.setup({}, 0)
+        assert fmu_kernel.fmu_of(inner) is inner
+        assert fmu_kernel.fmu_of(Forwarding(inner)) is None
+        assert fmu_kernel.ineligible(Forwarding(inner)) == "not an FMU"
+    finally:
+        inner.end()

@@ -71,10 +71,15 @@ def load() -> Any:
 
 
 def fmu_of(unit: Unit) -> FmuUnit | None:
-    """The FmuUnit that `unit` is, or delegates every call to (`unit.fmu`), else None."""
+    """The FmuUnit that `unit` is, or delegates every call to (a class with an `fmu`
+    property, as the registry controllers), else None. Looked up on the class: a wrapper
+    that adds a duty (cosim.units.forward: serving outputs, event actions) forwards
+    attribute reads to the unit it wraps, and must itself be stepped from Python."""
     if isinstance(unit, FmuUnit):
         return unit
-    inner = getattr(unit, "fmu", None)
+    if not isinstance(getattr(type(unit), "fmu", None), property):
+        return None
+    inner = unit.fmu  # type: ignore[attr-defined]
     return inner if isinstance(inner, FmuUnit) else None
 
 
