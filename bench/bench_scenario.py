@@ -22,6 +22,7 @@ from pathlib import Path
 
 from floors import exudyn_floor_us, fmu_floor_us, master_floor_us
 
+from cosim.algorithms import native_runs
 from cosim.execution import Execution
 from cosim.observers.recorder import CsvRecorder
 from cosim.scenario.apply import plan_scenario
@@ -57,6 +58,7 @@ def timed_run(
                     return out
 
                 setattr(entry.unit, method, wrapped)
+        _instrument_kernel(totals)
     with tempfile.TemporaryDirectory() as tmp:
         recorder = CsvRecorder(Path(tmp) / "ts.csv", plan.record, plan.record_period_ns)
         marks: list[float] = []
@@ -70,6 +72,24 @@ def timed_run(
         execution.run()
         wall = time.perf_counter() - marks[0]
     return wall, totals
+
+
+def _instrument_kernel(totals: Counter) -> None:
+    """Time the native kernel's steps too (cosim.algorithms.native_runs): the FMU units it
+    steps make no Python set_inputs/do_step/get_outputs calls."""
+    step = native_runs.NativeRun.step
+    if getattr(step, "_timed", False):
+        return
+
+    def timed(run, t_ns):
+        t0 = time.perf_counter()
+        out = step(run, t_ns)
+        key = "+".join(s.name for s in run.slots) + " (native kernel)"
+        totals[key] += time.perf_counter() - t0
+        return out
+
+    timed._timed = True  # type: ignore[attr-defined]
+    native_runs.NativeRun.step = timed  # type: ignore[method-assign]
 
 
 def main() -> None:

@@ -126,7 +126,10 @@ class Execution:
         while t < end and not self._stopped:
             self.now_ns = t
             algorithm.step(t)
-            self._observe_step(t)
+            if algorithm.stop_request is None:
+                self._observe(t)
+            else:
+                self._observe_step(t)
             t = self._next_ns = algorithm.next_time()
         if t_ns >= self.stop_ns and not self._stopped:
             self.now_ns = self.stop_ns
@@ -158,8 +161,14 @@ class Execution:
             raise finish_error
 
     def _observe(self, t: int) -> None:
-        for obs in self.observers:
-            self._notify(obs, obs.observe, t, self)
+        obs = None
+        try:  # one try for all observers: this runs at every instant
+            for obs in self.observers:
+                obs.observe(t, self)
+        except CosimError:
+            raise
+        except Exception as e:
+            raise self._observer_error(obs, e) from e
         if self.on_instant is not None:
             self.on_instant(t)
 
@@ -169,8 +178,11 @@ class Execution:
         except CosimError:
             raise
         except Exception as e:
-            name = getattr(obs, "name", None) or type(obs).__name__
-            raise ObserverError(name, to_s(self.now_ns), f"{type(e).__name__}: {e}") from e
+            raise self._observer_error(obs, e) from e
+
+    def _observer_error(self, obs: Any, e: Exception) -> ObserverError:
+        name = getattr(obs, "name", None) or type(obs).__name__
+        return ObserverError(name, to_s(self.now_ns), f"{type(e).__name__}: {e}")
 
     # -- whole-system state ----------------------------------------------------------------
     def save_state(self) -> Any:

@@ -268,9 +268,13 @@ class GaussSeidel(Algorithm):
         if phase != fmu_kernel.STEP:
             raise run.units[k].error(phase, status)
         terminate, last = run.kernel.stop_flags(k)
-        unit = run.units[k].unit
         dt = slot.period_ns
-        self._finish(slot, t, dt, unit.kernel_stepped, status, terminate, last, t, dt)
+        end = t + dt
+        try:
+            run.units[k].unit.kernel_stepped(status, terminate, last, t, dt)
+        except StopRequested as request:
+            end = self._requested(slot, t, dt, request)
+        self._stepped(slot, t, end)
 
     def _step(self, slot: _Slot, t: int) -> None:
         unit = slot.entry.unit
@@ -279,27 +283,31 @@ class GaussSeidel(Algorithm):
         dt = slot.period_ns
         if t + dt > self._stop and not slot.feedthrough:
             dt = self._stop - t  # the last step ends at the stop (module docstring)
-        self._finish(slot, t, dt, unit.do_step, t, dt)
-
-    def _finish(self, slot: _Slot, t: int, dt: int, call: Callable[..., None], *args: Any) -> None:
-        """Make the step's call (do_step, or the kernel's outcome), then read the outputs."""
-        unit = slot.entry.unit
         end = t + dt
         try:
-            call(*args)
+            unit.do_step(t, dt)
         except StopRequested as request:
-            end = t + dt if request.at_ns is None else request.at_ns
-            if not t <= end <= t + dt:
-                raise UnitError(
-                    slot.name,
-                    to_s(t),
-                    f"asked to stop at {format_ns(end)}, outside its step "
-                    f"{format_ns(t)} .. {format_ns(t + dt)}",
-                ) from None
-            if self.stop_request is None:  # the first request at t names the stop
-                self.stop_request = EarlyStop(slot.name, t, request.reason, end)
+            end = self._requested(slot, t, dt, request)
+        self._stepped(slot, t, end)
+
+    def _requested(self, slot: _Slot, t: int, dt: int, request: StopRequested) -> int:
+        """The end of a step whose unit asked the run to stop (module docstring)."""
+        end = t + dt if request.at_ns is None else request.at_ns
+        if not t <= end <= t + dt:
+            raise UnitError(
+                slot.name,
+                to_s(t),
+                f"asked to stop at {format_ns(end)}, outside its step "
+                f"{format_ns(t)} .. {format_ns(t + dt)}",
+            ) from None
+        if self.stop_request is None:  # the first request at t names the stop
+            self.stop_request = EarlyStop(slot.name, t, request.reason, end)
+        return end
+
+    def _stepped(self, slot: _Slot, t: int, end: int) -> None:
+        """The outputs of the step from t to end, and the slot's bookkeeping."""
         slot.prev_outputs = slot.outputs
-        slot.outputs = unit.get_outputs()
+        slot.outputs = slot.entry.unit.get_outputs()
         slot.out_time = t if slot.feedthrough else end
         slot.state_time = end
         slot.steps += 1
