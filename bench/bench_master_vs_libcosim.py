@@ -7,7 +7,8 @@ pid_i.u -> pid_{i+1}.r, stepped at 1 ms. Both masters load the same .fmu files; 
 records. libcosim's fixed-step algorithm is Jacobi (every unit reads the values of the previous
 step), so our connections are declared `delay` here to compute the same thing; the script checks
 that both end with identical outputs. Prints the best wall time of each and the ratio
-ours / libcosim (target <= 1.0). Times include instantiation and initialisation on both sides.
+ours / libcosim (target <= 1.0), ours stepped by the native FMU kernel (cosim.units.fmu_kernel)
+and, beside it, by the Python path of every unit (`GaussSeidel(native=False)`). Times include instantiation and initialisation on both sides.
 Beside them, the floors measured in the same run (bench/floors.py): the FMU's raw fmi2DoStep
 and our master on the same chain with units that do nothing. Pin it to one core
 (`taskset -c 0`); on a loaded machine the ratio moves, the floors less.
@@ -23,6 +24,7 @@ from floors import fmu_floor_us, master_floor_us
 from fmpy import read_model_description
 
 from controllers.pid import make_pid
+from cosim.algorithms.gauss_seidel import GaussSeidel
 from cosim.execution import Execution
 from cosim.system import SystemStructure
 from cosim.units.fmu import FmuUnit
@@ -45,11 +47,12 @@ def chain(path, n_units: int) -> SystemStructure:
     return system
 
 
-def run_ours(path, n_units: int, steps: int) -> tuple[float, np.ndarray]:
+def run_ours(path, n_units: int, steps: int, native: bool = True) -> tuple[float, np.ndarray]:
     system = chain(path, n_units)
     # our master also evaluates feedthrough units AT the stop: `steps` doSteps end at
     # (steps - 1) ms, the last one libcosim's simulate_until(steps ms) makes
-    execution = Execution(system, 0, (steps - 1) * DT_NS)
+    algorithm = GaussSeidel(native=native)
+    execution = Execution(system, 0, (steps - 1) * DT_NS, algorithm=algorithm)
     t0 = time.perf_counter()
     execution.run()
     wall = time.perf_counter() - t0
@@ -93,20 +96,27 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     path = chain_fmu()
-    ours, theirs = [], []
-    for _ in range(args.repeat):  # interleaved, so load changes hit both
+    ours, python, theirs = [], [], []
+    for _ in range(args.repeat):  # interleaved, so load changes hit all three
         w, y_ours = run_ours(path, args.units, args.steps)
         ours.append(w)
+        w, y_py = run_ours(path, args.units, args.steps, native=False)
+        python.append(w)
         w, y_lib = run_libcosim(path, args.units, args.steps)
         theirs.append(w)
     unit_steps = args.units * args.steps
     n, steps, rep = args.units, args.steps, args.repeat
     print(f"chain of {n} PID FMUs (FMI 2.0), {steps} steps of 1 ms, best of {rep}")
-    for label, times in (("afp-cosim master", ours), ("libcosim        ", theirs)):
+    rows = (
+        ("afp-cosim master (native kernel)", ours),
+        ("afp-cosim master (Python path)  ", python),
+        ("libcosim                        ", theirs),
+    )
+    for label, times in rows:
         per = min(times) / unit_steps * 1e6
         print(f"  {label} : {min(times):.3f} s  ({per:.2f} us per unit step)")
     print(f"  ratio ours / libcosim = {min(ours) / min(theirs):.2f}  (target <= 1.0)")
-    same = bool(np.array_equal(y_ours, y_lib))
+    same = bool(np.array_equal(y_ours, y_lib) and np.array_equal(y_ours, y_py))
     print(f"  final outputs identical: {same}  (ours {y_ours[0]:.17g}, libcosim {y_lib[0]:.17g})")
     system = chain(path, 1)
     execution = Execution(system, 0, 10**15)

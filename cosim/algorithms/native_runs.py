@@ -30,8 +30,8 @@ import numpy as np
 from cosim.algorithms.elements import Gathered, Selected
 from cosim.units.fmu_kernel import Copy, Kernel, KernelUnit, fmu_of, ineligible
 
-# (input array, its elements, source, output port, delayed): read in Python before a step
-_Feed = tuple[np.ndarray, Any, Any, str, bool]
+# (view of the input's elements, source, output port, delayed): read in Python before a step
+_Feed = tuple[np.ndarray, Any, str, bool]
 
 
 def plan(order: list[Any], lib: Any) -> list[tuple[NativeRun | None, list[Any]]]:
@@ -69,13 +69,14 @@ class NativeRun:
         self.units = [KernelUnit(fmu) for s in slots if (fmu := fmu_of(s.entry.unit))]
         self._index = {s.name: k for k, s in enumerate(slots)}
         self.feeds: list[_Feed] = []
+        self.scattered: list[tuple[np.ndarray, np.ndarray, Any, str, bool]] = []  # not a slice
         self._bases: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         for k, (slot, unit) in enumerate(zip(slots, self.units, strict=True)):
             copies: list[Copy] = []
             for dst, src, port, delayed in slot.sources:
                 self._wire(k, dst, src, port, delayed, copies)
             unit.set_copies(copies, bool(slot.sources))
-        self.kernel = Kernel(lib, self.units)
+        self.kernel = Kernel(lib, self.units, self.h)
         self.apis = [u.api for u in self.units]
         self.all_feedthrough = all(s.feedthrough for s in slots)
         self.attached = False
@@ -102,7 +103,10 @@ class NativeRun:
         slot, pick = (source.slot, source.index) if isinstance(source, Selected) else (source, None)
         j = self._index.get(slot.name)
         if j is None:
-            self.feeds.append((flat, where, source, port, delayed))
+            if isinstance(where, slice):
+                self.feeds.append((flat[where], source, port, delayed))
+            else:
+                self.scattered.append((flat, where, source, port, delayed))
             return
         out = self.units[j].offsets[port]
         src = np.arange(out.start, out.stop) if pick is None else out.start + pick
@@ -136,20 +140,24 @@ class NativeRun:
         t = t_ns / 1e9
         for api in self.apis:
             api.time = t
-        for flat, where, source, port, delayed in self.feeds:
-            flat[where] = source.read(port, t_ns, delayed)
-        failed = self.kernel.step(t, self.h)
+        for target, source, port, delayed in self.feeds:
+            target[...] = source.read(port, t_ns, delayed)
+        for flat, index, source, port, delayed in self.scattered:
+            flat[index] = source.read(port, t_ns, delayed)
+        kernel = self.kernel
+        kernel.args.t = t
+        k = kernel.step()
         end = t_ns + self.period
-        done = self.slots if failed is None else self.slots[: failed[0]]
-        for slot in done:
+        for slot in self.slots if k < 0 else self.slots[:k]:
             slot.outputs, slot.prev_outputs = slot.prev_outputs, slot.outputs
             slot.out_time = t_ns if slot.feedthrough else end
             slot.state_time = end
             slot.steps += 1
             slot.next_ns = end
-        if failed is not None:
-            self.detach()
-        return failed
+        if k < 0:
+            return None
+        self.detach()
+        return k, kernel.args.phase, kernel.args.status
 
     def attach(self) -> None:
         """The slots' values into the kernel's buffers (current: 0), the slots onto them."""

@@ -110,3 +110,13 @@ long step_units(unit_t *units, long n, double t, double h, long *phase, long *st
     }
     return -1;
 }
+
+/* The same with its arguments in one struct (one ctypes argument per call: cheaper). */
+typedef struct {
+    unit_t *units;
+    long n;
+    double t, h;
+    long phase, status;
+} run_t;
+
+long step_run(run_t *r) { return step_units(r->units, r->n, r->t, r->h, &r->phase, &r->status); }

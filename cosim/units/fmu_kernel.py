@@ -16,7 +16,8 @@ scheduler uses the Python path only.
 from __future__ import annotations
 
 import ctypes
-from ctypes import POINTER, Structure, byref, c_bool, c_double, c_long, c_uint, c_void_p
+from ctypes import POINTER, Structure, c_bool, c_double, c_long, c_uint, c_void_p
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,16 @@ class _UnitC(Structure):
     ]  # fmt: skip
 
 
+class RunArgs(Structure):
+    """The arguments of step_run: the units, their number, t, h; the failed call's phase
+    and status come back in it."""
+
+    _fields_ = [
+        ("units", c_void_p), ("n", c_long), ("t", c_double), ("h", c_double),
+        ("phase", c_long), ("status", c_long),
+    ]  # fmt: skip
+
+
 _LIB: list[Any] = []  # [ctypes.CDLL | None] once tried
 
 
@@ -66,6 +77,8 @@ def load() -> Any:
         if lib is not None:
             lib.step_units.argtypes = [c_void_p, c_long, c_double, c_double, c_void_p, c_void_p]
             lib.step_units.restype = c_long
+            lib.step_run.argtypes = [c_void_p]
+            lib.step_run.restype = c_long
         _LIB.append(lib)
     return _LIB[0]
 
@@ -157,26 +170,18 @@ class KernelUnit:
 
 
 class Kernel:
-    """Steps a run of KernelUnits at an instant (one C call)."""
+    """Steps a run of KernelUnits at an instant: set `args.t`, call `step()` (one C call);
+    it returns -1 when every unit stepped, else the index of the unit whose call did not
+    return OK or Warning (the units before it stepped; `args.phase`, `args.status`)."""
 
-    def __init__(self, lib: Any, units: list[KernelUnit]):
-        self.lib, self.units = lib, units
+    def __init__(self, lib: Any, units: list[KernelUnit], h: float):
+        self.units = units
         self.array = (_UnitC * len(units))(*(u.struct for u in units))
-        self.address = ctypes.addressof(self.array)
         # the structs were copied into the array: the units address their own element
         for k, u in enumerate(units):
             u.struct = self.array[k]
-        self._phase, self._status = c_long(), c_long()
-        self._refs = (byref(self._phase), byref(self._status))
-
-    def step(self, t: float, h: float) -> tuple[int, int, int] | None:
-        """None when every unit stepped; else (index, phase, status) of the first call that
-        did not return OK or Warning (the units before it stepped)."""
-        k = self.lib.step_units(self.address, len(self.units), t, h, *self._refs)
-        return None if k < 0 else (k, self._phase.value, self._status.value)
-
-    def current(self, k: int) -> int:
-        return int(self.array[k].cur)
+        self.args = RunArgs(ctypes.addressof(self.array), len(units), 0.0, h, 0, 0)
+        self.step = partial(lib.step_run, ctypes.addressof(self.args))
 
     def reset(self) -> None:
         """Buffer 0 current, buffer 1 previous (after the scheduler wrote both)."""
