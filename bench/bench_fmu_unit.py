@@ -7,6 +7,8 @@ For the test controller (tests/fmu_testlib.make_test_pi) exported as FMI 2.0 and
   raw doStep       the ctypes fmi2DoStep / fmi3DoStep alone, no Python wrapper around it
   raw set+do+get   ctypes SetReal + DoStep + GetReal on preallocated arrays
   FmuUnit          set_inputs({'e': ...}) + do_step + get_outputs() (dict of fresh arrays)
+  native kernel    the input written into the FMU's input array + one call of the C stepping
+                   kernel (cosim.units.fmu_kernel: SetReal, DoStep, GetReal in C)
   fmpy high-level  FMU2Slave/FMU3Slave setReal/doStep/getReal with Python lists
 and, for scale, one CasADi evaluation of the same step function in Python.
 """
@@ -25,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from fmu_testlib import make_test_pi  # noqa: E402
 
+from cosim.units import fmu_kernel  # noqa: E402
 from cosim.units.fmu import FmuUnit  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
 
@@ -93,6 +96,25 @@ def bench_version(version: int, steps: int, repeat: int) -> dict[str, float]:
 
     out["FmuUnit set+do+get"] = best_us(unit_cycle, steps, repeat)
     unit.end()
+
+    lib = fmu_kernel.load()
+    if lib is not None:
+        unit = FmuUnit("bench", path, feedthrough=True)
+        unit.setup({}, 0)
+        unit.start()
+        native = fmu_kernel.KernelUnit(unit)
+        native.set_copies([], True)
+        kernel = fmu_kernel.Kernel(lib, [native], 1e-3)
+        flat, where = native.inputs["e"]
+        view = flat[where]
+
+        def kernel_cycle(k: int) -> None:
+            view[...] = e  # what the scheduler does for an input from a Python unit
+            kernel.args.t = k * 1e-3
+            kernel.step()
+
+        out["native kernel set+do+get"] = best_us(kernel_cycle, steps, repeat)
+        unit.end()
 
     out["fmpy high-level set+do+get"] = _fmpy_high_level(path, version, steps, repeat)
     p, xi = step.default_parameters(), np.zeros(2)
