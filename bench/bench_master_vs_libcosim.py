@@ -10,8 +10,9 @@ that both end with identical outputs. Prints the best wall time of each and the 
 ours / libcosim (target <= 1.0), ours stepped by the native FMU kernel (cosim.units.fmu_kernel)
 and, beside it, by the Python path of every unit (`GaussSeidel(native=False)`). Times include
 instantiation and initialisation on both sides. Beside them, the floors measured in the same
-run (bench/floors.py): the FMU's raw fmi2DoStep and our master on the same chain with units that do nothing. Pin it to one core
-(`taskset -c 0`); on a loaded machine the ratio moves, the floors less.
+run (bench/floors.py): the FMU's raw fmi2DoStep and our master on the same chain with units
+that do nothing. Pin it to one core (`taskset -c 0`); on a loaded machine the ratio moves, the
+floors less.
 """
 
 from __future__ import annotations
