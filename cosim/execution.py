@@ -88,7 +88,8 @@ class Execution:
         return self.algorithm.value(unit, port, self.now_ns)
 
     def reader(self, unit: str, port: str) -> Callable[[int], np.ndarray]:
-        """`value(unit, port)` as a function of the instant observed, looked up once."""
+        """`value(unit, port)` as a function of the instant observed, looked up once; its
+        array may be overwritten by the next step (copy it to keep it)."""
         return self.algorithm.reader(unit, port)
 
     def step_counts(self) -> dict[str, int]:

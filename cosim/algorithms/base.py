@@ -64,7 +64,8 @@ class Algorithm(ABC):
         """The value of `unit.port` valid at instant t (the one read rule)."""
 
     def reader(self, unit: str, port: str) -> Callable[[int], np.ndarray]:
-        """`value(unit, port, t)` as a function of t, looked up once (observers' hot path)."""
+        """`value(unit, port, t)` as a function of t, looked up once (observers' hot path).
+        The array it returns may be overwritten by the next step: copy it to keep it."""
         return lambda t_ns: self.value(unit, port, t_ns)
 
     @abstractmethod

@@ -99,7 +99,9 @@ class _Slot:
 
 
 class _SharedSlot(_Slot):
-    """A slot whose outputs are views of the native kernel's buffers: reads hand out copies."""
+    """A slot whose outputs are views of the native kernel's buffers: reads (inputs of other
+    units, `value`) hand out copies; `reader` does not (its contract: valid until the next
+    step)."""
 
     def read(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
         return _Slot.read(self, port, t_ns, delayed).copy()
@@ -317,7 +319,9 @@ class GaussSeidel(Algorithm):
         return self._slots[unit].read(port, t_ns, False)
 
     def reader(self, unit: str, port: str) -> Callable[[int], np.ndarray]:
-        return partial(self._slots[unit].read, port, delayed=False)
+        # the plain rule, also for a shared slot: a reader's value is valid until the next
+        # step (cosim.algorithms.base), the recorder copies it into its block at once
+        return partial(_Slot.read, self._slots[unit], port, delayed=False)
 
     def step_counts(self) -> dict[str, int]:
         return {n: s.steps for n, s in self._slots.items()}
