@@ -141,3 +141,38 @@ def test_plain_tcp_is_for_loopback_a_warning_elsewhere(tmp_path):
     assert cfg["mode"] == "peer" and cfg["listen"]["endpoints"] == []
     assert cfg["scouting"] == {"multicast": {"enabled": False}, "gossip": {"enabled": False}}
     assert cfg["transport"]["link"]["tx"]["lease"] == 1000
+
+
+def _named_elsewhere(tmp, port, verify: bool):
+    """`secure` with the listener's certificate naming other hosts than the one dialled."""
+    scenario, ca, base = secure(tmp, port, acl=False)
+    ca.issue("right", hosts=("elsewhere.example", "10.9.8.7"))
+    data = yaml.safe_load(scenario.read_text())
+    data["link"]["zenoh"]["wait"] = "4 s"
+    data["link"]["zenoh"]["tls"]["verify_name"] = verify
+    scenario.write_text(yaml.safe_dump(data))
+    return scenario, base
+
+
+def test_a_listener_whose_certificate_names_another_host_gets_no_session(tmp_path):
+    """The host name check (on by default): the certificate is of the scenario's CA and has the
+    right CN, but names other hosts than 127.0.0.1: `left` never gets a session and gives up
+    after `wait`; with `verify_name: false` the same certificates run, byte-identical to one
+    process (the control)."""
+    scenario, base = _named_elsewhere(tmp_path / "a", free_port(), verify=True)
+    procs = [
+        cosim("run", str(scenario), "--part", p, "-q", "-o", str(tmp_path / "a" / "split"))
+        for p in ("right", "left")
+    ]
+    outs = finish(procs, timeout=60)
+    assert procs[1].returncode != 0, outs
+    assert "left" in outs[1] and "right" in outs[1] and "4 s" in outs[1], outs[1]
+
+    scenario, base = _named_elsewhere(tmp_path / "b", free_port(), verify=False)
+    ref = one_process(base, tmp_path / "b" / "one", "--stop", "0.2 s")
+    folder = tmp_path / "b" / "split"
+    args = ("--stop", "0.2 s", "-q", "-o", str(folder))
+    procs = [cosim("run", str(scenario), "--part", p, *args) for p in ("right", "left")]
+    outs = finish(procs, timeout=60)
+    assert [p.returncode for p in procs] == [0, 0], outs
+    assert (folder / "timeseries.csv").read_bytes() == ref.read_bytes()

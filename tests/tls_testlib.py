@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime
+import ipaddress
 from pathlib import Path
 
 from cryptography import x509
@@ -13,6 +14,13 @@ from cryptography.x509.oid import NameOID
 
 def _name(cn: str) -> x509.Name:
     return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, cn)])
+
+
+def _host(name: str) -> x509.GeneralName:
+    try:
+        return x509.IPAddress(ipaddress.ip_address(name))
+    except ValueError:
+        return x509.DNSName(name)
 
 
 def _write_key(key, path: Path) -> None:
@@ -51,15 +59,13 @@ class Authority:
         self.ca = folder / "ca.pem"
         self.ca.write_bytes(self.cert.public_bytes(serialization.Encoding.PEM))
 
-    def issue(self, cn: str) -> tuple[Path, Path]:
+    def issue(
+        self, cn: str, hosts: tuple[str, ...] = ("localhost", "127.0.0.1")
+    ) -> tuple[Path, Path]:
+        """A certificate for `cn` naming `hosts` (DNS names or IP addresses) as its SAN."""
         key = ec.generate_private_key(ec.SECP256R1())
         now = datetime.datetime.now(datetime.UTC)
-        san = x509.SubjectAlternativeName(
-            [
-                x509.DNSName("localhost"),
-                x509.IPAddress(__import__("ipaddress").ip_address("127.0.0.1")),
-            ]
-        )
+        san = x509.SubjectAlternativeName([_host(h) for h in hosts])
         cert = (
             x509.CertificateBuilder()
             .subject_name(_name(cn))

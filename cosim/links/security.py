@@ -3,7 +3,9 @@
 TLS: every partition presents its own certificate (`cert`, `key`, "{part}" replaced by its
 name) signed by the scenario's CA (`root_ca`), on both the listening and the connecting side
 (`enable_mtls`): a peer without a certificate, or with one from another CA, fails the
-handshake and never gets a session. The scenario holds only paths; nothing secret.
+handshake and never gets a session. The connecting side also checks that the listener's
+certificate names the host it dials (`verify_name`, on unless the scenario turns it off).
+The scenario holds only paths; nothing secret.
 
 Access control (`access_control: true`): peers are named by the common name (CN) of their
 certificate, which must be the partition's name. Each partition then accepts from a peer only
@@ -35,8 +37,8 @@ _ALL = [
 
 def tls_config(layout: Layout, part: str) -> dict[str, Any]:
     """`transport.link.tls` of partition `part` (paths resolved against the scenario)."""
-    files = layout.tls_files(part)
-    assert files is not None
+    files, tls = layout.tls_files(part), layout.link.zenoh.tls
+    assert files is not None and tls is not None
     ca, cert, key = (str(files[k]) for k in ("root_ca", "cert", "key"))
     return {
         "root_ca_certificate": ca,
@@ -45,9 +47,10 @@ def tls_config(layout: Layout, part: str) -> dict[str, Any]:
         "connect_certificate": cert,
         "connect_private_key": key,
         "enable_mtls": True,
-        # Peers are told apart by their certificate's CN (access control), not by host names,
-        # so one CA serves loopback and two hosts alike.
-        "verify_name_on_connect": False,
+        # Access control names peers by their certificate's CN; the host name check binds the
+        # listener's certificate to the address dialled (a stolen certificate of another host
+        # does not pass).
+        "verify_name_on_connect": tls.verify_name,
     }
 
 

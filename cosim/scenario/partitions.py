@@ -36,6 +36,9 @@ class TlsConfig:
     root_ca: str = ""  # PEM certificate of the CA that signed every partition's certificate
     cert: str = ""  # PEM certificate of this partition; "{part}" is replaced by its name
     key: str = ""  # PEM private key of this partition; "{part}" is replaced by its name
+    # the connecting side checks that the listener's certificate names the host it dials
+    # (subject alternative name), as HTTPS does; false only for certificates without host names
+    verify_name: bool = True
 
 
 @dataclass
