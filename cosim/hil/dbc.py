@@ -35,6 +35,16 @@ REQUIRED = {
     "HEARTBEAT": (8, False),
 }
 _COMMAND_VALUE = {fast.MODE_POSITION: "POSITION", fast.MODE_TORQUE: "TORQUE"}
+#: the frames the struct path packs and unpacks: their layout must be the reference's
+_FIXED_LAYOUT = ("POSE_FD", "POSE_P1", "POSE_P2", "POSE_P3", "POSE_COMMIT")
+#: message -> the signals DbcCodec reads or writes (a drive's own layout may move the others)
+_SIGNALS = {
+    "COMMAND": ("MODE", "COUNTER", "POSITION", "TORQUE", "HOLD", "CRC"),
+    "FEEDBACK": ("COUNTER", "STATUS", "POSITION", "CRC"),
+    "HEARTBEAT": ("NODE", "STATE", "COUNTER", "RESERVED", "CRC"),
+}
+#: message -> (start bit, length) of the CRC: the check covers the bytes before it
+_CRC_AT = {"COMMAND": (48, 16), "FEEDBACK": (48, 16), "HEARTBEAT": (48, 16)}
 
 
 def load_dbc(path: str | Path = DEFAULT_DBC) -> Database:
@@ -45,17 +55,68 @@ def load_dbc(path: str | Path = DEFAULT_DBC) -> Database:
 
 
 def check_dbc(db: Database) -> list[str]:
-    """What is missing or wrong in a DBC for the HIL codecs; empty when it fits."""
+    """What is missing or wrong in a DBC for the HIL codecs; empty when it fits.
+
+    Besides names and lengths, the signals: a pose frame must have the reference layout (the
+    struct path decodes it), a drive frame the signals DbcCodec uses and its CRC in the last
+    two bytes. cantools parses a file cut inside a message's signal lines without complaint
+    (the message then simply has fewer signals), so this is where a truncated DBC is caught."""
     problems = []
     names = {m.name: m for m in db.messages}
+    reference = {m.name: m for m in _reference().messages}
     for name, (length, fd) in REQUIRED.items():
         m = names.get(name)
         if m is None:
             problems.append(f"message {name} missing")
-        elif m.length != length or bool(m.is_fd) != fd:
+            continue
+        if m.length != length or bool(m.is_fd) != fd:
             kind = "CAN FD" if fd else "classical"
             problems.append(f"message {name}: {m.length} bytes, expected {length} ({kind})")
+        if name in _FIXED_LAYOUT:
+            have, want = _layout(m), _layout(reference[name])
+            if have != want:
+                problems.append(f"message {name}: signals {_diff(have, want)}")
+            continue
+        signals = {sig.name: sig for sig in m.signals}
+        missing = [n for n in _SIGNALS[name] if n not in signals]
+        if missing:
+            problems.append(f"message {name}: signal(s) {', '.join(missing)} missing")
+        crc = signals.get("CRC")
+        if crc is not None and (crc.start, crc.length) != _CRC_AT[name]:
+            start, n = _CRC_AT[name]
+            problems.append(
+                f"message {name}: CRC at bit {crc.start} ({crc.length} bits), "
+                f"expected bit {start} ({n} bits)"
+            )
     return problems
+
+
+def _reference() -> Database:
+    global _REFERENCE
+    if _REFERENCE is None:
+        _REFERENCE = load_dbc(DEFAULT_DBC)
+    return _REFERENCE
+
+
+_REFERENCE: Database | None = None
+
+
+def _layout(m: Message) -> dict[str, tuple]:
+    return {
+        s.name: (s.start, s.length, s.byte_order, s.is_signed, s.scale, s.offset) for s in m.signals
+    }
+
+
+def _diff(have: dict[str, tuple], want: dict[str, tuple]) -> str:
+    """The first differences, named: missing, unexpected, moved signals."""
+    parts = [f"{n} missing" for n in want if n not in have]
+    parts += [f"{n} unexpected" for n in have if n not in want]
+    parts += [
+        f"{n} is (start, length, order, signed, scale, offset) {have[n]}, expected {want[n]}"
+        for n in want
+        if n in have and have[n] != want[n]
+    ]
+    return "; ".join(parts[:3]) + ("; ..." if len(parts) > 3 else "")
 
 
 class DbcCodec:
