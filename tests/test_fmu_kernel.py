@@ -224,3 +224,34 @@ def test_a_wrapper_that_adds_a_duty_is_never_bypassed_by_the_kernel():
         assert fmu_kernel.ineligible(Forwarding(inner)) == "not an FMU"
     finally:
         inner.end()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("t_end", [0.5, 0.3])
+def test_an_fmus_stop_request_in_the_kernel_ends_the_run_as_on_the_python_path(version, t_end):
+    """ramp asks to terminate at t_end (on the 1/16 s grid: after a whole step; off it: its
+    step cut short) from the middle of a run: the integrator before it has stepped at that
+    instant, the Dahlquist FMU after it (no feedthrough) is not stepped past the stop."""
+    path = build("ramp", version)
+
+    def system():
+        s = SystemStructure()
+        s.add(FmuUnit("ramp", path, start_values={"t_end": t_end}, logging_on=True), H)
+        s.add(FmuUnit("i", build("integrator", version)), H)
+        s.add(FmuUnit("d", build("dahlquist", version)), H)
+        s.connect("ramp", "level", "i", "u")
+        return s
+
+    seen = []
+    for flag in (True, False):
+        obs, algo = Everything(), GaussSeidel(native=flag)
+        execution = Execution(system(), 0, 2_000_000_000, [obs], algorithm=algo)
+        execution.run()
+        seen.append((obs, execution.terminated_by, execution.step_counts(), algo))
+    (ours, stop, counts, algo), (python, stop_py, counts_py, _) = seen
+    assert native_sizes(algo) == [3]
+    assert [s.name for s in algo._items[0][1]] == ["i", "ramp", "d"]
+    assert stop == stop_py and counts == counts_py
+    assert stop is not None and stop.unit == "ramp" and "ramp at t_end" in stop.reason
+    assert ours.rows[-1][0] <= round(t_end * 1e9) < ours.rows[-1][0] + H
+    assert_same_bits(ours, python)

@@ -128,6 +128,16 @@ MODELS = {
             stop=10.0,
             step=0.2,
         ),
+        Model(
+            "ramp",
+            "a Float64 ramp that asks to terminate at t_end",
+            (
+                Var("level", "Float64", "output", "continuous", "exact", 0.0, depends=()),
+                Var("t_end", "Float64", "parameter", "fixed", "exact", 0.5, unit="s"),
+            ),
+            stop=1.0,
+            step=0.0625,
+        ),
         Model("feedthrough", "every variable type, out = in + par", _feedthrough_vars()),
         Model(
             "integrator",
