@@ -135,20 +135,23 @@ def test_a_unit_that_is_not_eligible_says_why():
             unit.end()
 
 
-def test_serial_smc_csv_is_byte_identical_with_the_kernel(tmp_path, monkeypatch):
-    """The shipped scenario: the SMC FMU between Python units (signals, Exudyn plant)."""
+@pytest.mark.parametrize("name", ["serial_smc", "sensor_akf", "pbvs_base"])
+def test_shipped_scenarios_csv_is_byte_identical_with_the_kernel(tmp_path, monkeypatch, name):
+    """FMUs between Python units (signals, Exudyn plants, the sensor), at their own periods."""
     steps = []
     real = native_runs.NativeRun.step
     monkeypatch.setattr(native_runs.NativeRun, "step", lambda r, t: steps.append(t) or real(r, t))
     csv = []
     for flag in ("1", "0"):
         monkeypatch.setenv("AFP_COSIM_FMU_KERNEL", flag)
-        plan = plan_scenario(SCENARIOS / "serial_smc.yaml")
+        plan = plan_scenario(SCENARIOS / f"{name}.yaml")
         result = run_plan(plan, tmp_path / flag, progress=False, stop_ns=300_000_000)
         csv.append(result.csv.read_bytes())
         if flag == "1":
-            assert len(steps) == 300  # every ordinary instant stepped natively
-    assert csv[0] == csv[1] and len(csv[0].splitlines()) == 302
+            assert steps, "the kernel must have stepped"
+            count = len(steps)
+    assert len(steps) == count  # the Python path made no kernel steps
+    assert csv[0] == csv[1] and len(csv[0].splitlines()) > 10
 
 
 def failing_run(flag: bool) -> str:
