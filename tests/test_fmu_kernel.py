@@ -113,8 +113,19 @@ def third_party_system(version: int) -> SystemStructure:
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_third_party_fmus_give_the_same_bits_at_every_instant(version):
+def test_third_party_fmus_give_the_same_bits_at_every_instant(version, monkeypatch):
+    calls: dict[int, int] = {}
+    real = native_runs.NativeRun.step
+
+    def counted(run, t_ns):
+        calls[id(run)] = calls.get(id(run), 0) + 1
+        return real(run, t_ns)
+
+    monkeypatch.setattr(native_runs.NativeRun, "step", counted)
     ours, python, algo = run_both(lambda: third_party_system(version), 3_000_000_000)
+    for run, slots in algo._items:  # every run stepped natively at each of its instants
+        if run is not None:  # (but the stop instant, stepped from Python)
+            assert calls[id(run)] >= slots[0].steps - 1 > 10
     sizes = native_sizes(algo)
     assert max(sizes) >= 2 and any(run is None for run, _ in algo._items)
     names = [s.name for run, slots in algo._items if run is None for s in slots]

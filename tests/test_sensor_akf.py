@@ -58,7 +58,11 @@ def result(tmp_path_factory):
     plan = plan_scenario(SCENARIO)
     log: dict[str, list] = {"camera": [], "fmu": []}
     _log_calls(plan, log)
-    res = run_plan(plan, tmp_path_factory.mktemp("sensor_akf"), progress=False)
+    # the FMU's calls are logged in its Python binding: the Python path steps it (the native
+    # kernel makes the same calls from C, bit for bit: tests/test_fmu_kernel.py)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("AFP_COSIM_FMU_KERNEL", "0")
+        res = run_plan(plan, tmp_path_factory.mktemp("sensor_akf"), progress=False)
     metrics = json.loads((res.folder / "metrics.json").read_text())
     return plan, res, log, metrics
 

@@ -242,6 +242,8 @@ class GaussSeidel(Algorithm):
             for run, slots in self._items:
                 first = 0
                 if run is not None and run.attached:
+                    if run.slots[0].next_ns != t_ns:
+                        continue  # not due: its units share one period
                     if final or self.stop_request is not None or not run.fits(t_ns, self._stop):
                         run.detach()  # an instant the Python path steps (native_runs)
                     else:

@@ -127,12 +127,8 @@ class NativeRun:
 
     # -- stepping --------------------------------------------------------------------------
     def fits(self, t_ns: int, stop_ns: int) -> bool:
-        """An ordinary instant for this run: attached, due, and no last step to shorten."""
-        return (
-            self.attached
-            and self.slots[0].next_ns == t_ns
-            and (self.all_feedthrough or t_ns + self.period <= stop_ns)
-        )
+        """At an instant the run is due: no last step to shorten (module docstring)."""
+        return self.all_feedthrough or t_ns + self.period <= stop_ns
 
     def step(self, t_ns: int) -> tuple[int, int, int] | None:
         """Step the run at t; None, or (index, phase, status) of the call that did not return
