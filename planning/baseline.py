@@ -61,7 +61,7 @@ def baseline(
     t_trig, turn = None, None
     for k, tk in enumerate(t):
         t_m = t_m0
-        if turn is not None:
+        if turn is not None and t_trig is not None:
             x = min(1.0, (tk - t_trig) / offset_time)
             t_m = turn(10 * x**3 - 15 * x**4 + 6 * x**5) @ t_m0
         q_prev = kin.inverse(t_m @ path_frame(path, sigma[k]), q_prev, limits.q_min, limits.q_max)

@@ -33,8 +33,8 @@ from planning.serial_kinematics import roller_kinematics
 
 #: the parallel robot's base in the serial robot's base frame (an ESTIMATE, see CellLayout): on
 #: it a Cartesian path along branch 2 drives joint 5 through 119 deg (planning.baseline), so the
-#: robots must cooperate; 5 cm lower than `cosim plan layup`'s layout, where the 12 deg turn that
-#: layout needs takes the cranks to 0.74 rad and the holding torques to 324 N m (near-singular)
+#: robots must cooperate (the scenario's and `cosim plan layup`'s); 5 cm higher, the 12 deg turn
+#: that layout needs takes the cranks to 0.74 rad and the holding torques to 324 N m (near-singular)
 CELL_BASE = (0.6, -0.4, 0.35, np.pi, 0.0, 0.0)
 #: the mandrel's turn about B (Test 1) and the offset turn of the baseline (Test 2): joint 5 peaks
 #: at 117.5 deg (Test 1) and 119.4 deg (Test 2), cranks within 0.29 / 0.21 rad
@@ -42,6 +42,8 @@ END_TURN = np.radians(8.0)
 #: the serial robot's joints at the start of the cooperative run (deg; a chosen home near the
 #: trunk's path start, from which a joint plan brings the roller there)
 HOME_DEG = (-50.0, 10.0, -40.0, 140.0, 100.0, -15.0)
+#: lambda of the branch-2 joint plan (eq. 4.2): the thesis' experiment (section 4.6.2)
+LAMBDA = 0.08
 
 
 @dataclass(frozen=True)
@@ -175,6 +177,52 @@ def _flange(q: np.ndarray) -> np.ndarray:
     return transform_to_pose(t)
 
 
+@dataclass(frozen=True)
+class Branch2:
+    """Both robots' branch-2 waypoints (the motion after the trigger) of one plan: what the
+    scenario's reference units play and what `cosim plan layup` writes."""
+
+    t: np.ndarray  # (m,) s from the trigger
+    q: np.ndarray  # (m, 6) serial joints
+    qd: np.ndarray
+    qdd: np.ndarray
+    platform: np.ndarray  # (m, 6) platform pose X in F_bp
+    cranks: np.ndarray  # (m, 6) rad
+    t_f: float
+    note: str  # one line on the plan (t_f and solver, or the baseline's offset trigger)
+
+
+def branch2(
+    plan: str,
+    parallel_base: tuple[float, ...] = CELL_BASE,
+    end_turn: float = END_TURN,
+    dt: float = 0.005,
+    lam: float = LAMBDA,
+) -> Branch2:
+    """The branch-2 motion of `plan` on the cell: 'leader_follower' (Test 1, eqs. 4.21-4.24,
+    its waypoints n on [0, t_f], about dt apart) or 'baseline' (Test 2, [14], `end_turn` its
+    offset turn). Deterministic."""
+    layout = CellLayout(parallel_base=parallel_base)
+    if plan == "baseline":
+        b = baseline(layout, offset=end_turn, dt=dt)
+        q = Sampled.of_waypoints(dt, b.q)
+        trig = "never" if b.t_trigger is None else f"at t = {b.t_trigger:.2f} s"
+        note = f"Test 2: {b.t[-1]:.2f} s at 30 mm/s; offset motion triggered {trig}"
+        return Branch2(b.t, b.q, q.y_dot, q.y_ddot, b.platform, b.cranks, b.t[-1], note)
+    if plan != "leader_follower":
+        raise ValueError(f"plan must be 'leader_follower' or 'baseline', got {plan!r}")
+    probe = leader_follower(layout, lam, waypoints=2, end_turn=end_turn)
+    n = int(np.ceil(probe.plan.t_f / dt)) + 1
+    lf = leader_follower(layout, lam, waypoints=n, end_turn=end_turn)
+    s = lf.plan.trajectory.sample(lf.t)
+    p = lf.plan
+    note = (
+        f"Test 1: t_f = {p.t_f:.4f} s, IPOPT {p.iterations} iterations, "
+        f"{p.solve_time * 1e3:.1f} ms; all serial limits hold: {p.check.holds()}"
+    )
+    return Branch2(lf.t, s.q, s.qd, s.qdd, lf.platform, lf.cranks, p.t_f, note)
+
+
 @lru_cache(maxsize=4)
 def references(
     plan: str,
@@ -184,30 +232,20 @@ def references(
     end_turn: float = END_TURN,
     dt: float = 0.005,
 ) -> tuple[RobotReferences, RobotReferences]:
-    """(lead-in, branch 2) of `plan`: 'leader_follower' (Test 1, eqs. 4.21-4.24) or
-    'baseline' (Test 2, [14]). The lead-in ends where the branch-2 motion starts; `timing` is
-    (lambda of the approach, s along branch 1, s of the pivot); `end_turn` the leader-follower
-    plan's mandrel turn about B (rad). Deterministic."""
+    """(lead-in, branch 2) of `plan` (see `branch2`). The lead-in ends where the branch-2
+    motion starts; `timing` is (lambda of the approach, s along branch 1, s of the pivot);
+    `end_turn` the leader-follower plan's mandrel turn about B (rad). Deterministic."""
     layout = CellLayout(parallel_base=parallel_base)
     limits = JointLimits.from_robot()
-    if plan == "baseline":
-        b = baseline(layout, offset=end_turn, dt=dt)
-        main = _references(dt, b.q, b.platform, b.t[-1])
-    elif plan == "leader_follower":
-        probe = leader_follower(layout, 0.08, waypoints=2, end_turn=end_turn)
-        n = int(np.ceil(probe.plan.t_f / dt)) + 1
-        lf = leader_follower(layout, 0.08, waypoints=n, end_turn=end_turn)
-        step = float(lf.t[1] - lf.t[0])  # the plan's waypoints: n on [0, t_f], about dt apart
-        s = lf.plan.trajectory.sample(lf.t)
-        main = RobotReferences(
-            Sampled(step, s.q, s.qd, s.qdd),
-            Sampled.of_waypoints(step, _poses(_roller(s.q))),
-            Sampled.of_waypoints(step, lf.platform),
-            _flange(s.q[0]),
-            lf.plan.t_f,
-        )
-    else:
-        raise ValueError(f"plan must be 'leader_follower' or 'baseline', got {plan!r}")
+    b2 = branch2(plan, parallel_base, end_turn, dt)
+    step = dt if plan == "baseline" else float(b2.t[1] - b2.t[0])  # plan: n on [0, t_f]
+    main = RobotReferences(
+        Sampled(step, b2.q, b2.qd, b2.qdd),
+        Sampled.of_waypoints(step, _poses(_roller(b2.q))),
+        Sampled.of_waypoints(step, b2.platform),
+        _flange(b2.q[0]),
+        b2.t_f,
+    )
     lam, t_path, t_pivot = timing
     pre = lead_in(layout, main.serial.y[0], np.asarray(home), limits, dt, lam, t_path, t_pivot)
     platform = np.repeat(main.parallel.y[:1], len(pre.y), axis=0)
@@ -219,13 +257,3 @@ def references(
         pre.duration,
     )
     return lead, main
-
-
-def _references(dt, q, platform, t_f) -> RobotReferences:
-    return RobotReferences(
-        Sampled.of_waypoints(dt, q),
-        Sampled.of_waypoints(dt, _poses(_roller(q))),
-        Sampled.of_waypoints(dt, platform),
-        _flange(q[0]),
-        t_f,
-    )

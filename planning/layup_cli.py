@@ -1,6 +1,10 @@
 """`cosim plan layup`: both robots' trajectories for Test 1 (leader-follower, eqs. 4.21-4.24)
 or Test 2 (the baseline of [14]) as CSV tables a scenario's `table` units play, and a plot.
 
+The cell, the plan and its defaults are the cooperative scenario's (`planning.cooperative`:
+CELL_BASE, END_TURN, LAMBDA, the 5 ms grid), so with the defaults the tables hold exactly the
+branch-2 motion that the scenario's `layup_reference` units play after the trigger.
+
 serial.csv: `time,q[1],...,q[6]` (rad); parallel.csv: `time,X[1],...,X[6],theta[1],...,
 theta[6]` (platform pose in the base frame, m and Z-Y-X Euler angles, and crank angles, rad).
 """
@@ -12,9 +16,6 @@ import csv
 from pathlib import Path
 
 import numpy as np
-
-#: the layout on which a Cartesian path drives joint 5 through 119 deg (see planning.baseline)
-TEST2_BASE = (0.6, -0.4, 0.4, np.pi, 0.0, 0.0)
 
 
 def add_layup_parser(what) -> None:
@@ -30,9 +31,21 @@ def add_layup_parser(what) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--test", type=int, choices=(1, 2), default=1, help="1 or 2 (default 1)")
-    p.add_argument("--lambda", dest="lam", type=float, default=0.08, help="Test 1 (0.08)")
-    p.add_argument("--end-turn", type=float, default=12.0, help="Test 1 mandrel turn, deg (12)")
-    p.add_argument("--dt", type=float, default=0.01, help="waypoint period, s (0.01)")
+    p.add_argument(
+        "--lambda",
+        dest="lam",
+        type=float,
+        default=None,
+        help="Test 1 weight of eq. 4.2 (default: the scenario's, 0.08)",
+    )
+    p.add_argument(
+        "--end-turn",
+        type=float,
+        default=None,
+        help="mandrel turn about B (Test 1) / offset turn (Test 2), deg "
+        "(default: the scenario's, 8)",
+    )
+    p.add_argument("--dt", type=float, default=0.005, help="waypoint period, s (0.005)")
     p.add_argument("-o", "--output", type=Path, default=Path("results/layup"), help="folder")
     p.set_defaults(plan_handler=run_layup)
 
@@ -46,28 +59,17 @@ def _write(path: Path, header: list[str], columns: list[np.ndarray]) -> Path:
 
 
 def run_layup(args: argparse.Namespace) -> int:
-    from planning.baseline import baseline
+    from planning.cooperative import END_TURN, LAMBDA, branch2
     from planning.errors import PlanningError
-    from planning.leader_follower import CellLayout, leader_follower
     from planning.paths_plot import plot_layup
 
     if not args.dt > 0:
         raise PlanningError(f"--dt must be > 0, got {args.dt}")
-    layout = CellLayout(parallel_base=TEST2_BASE)
-    if args.test == 1:
-        probe = leader_follower(layout, args.lam, waypoints=2, end_turn=np.radians(args.end_turn))
-        n = int(np.ceil(probe.plan.t_f / args.dt)) + 1
-        lf = leader_follower(layout, args.lam, waypoints=n, end_turn=np.radians(args.end_turn))
-        t, q, platform, cranks = lf.t, lf.q, lf.platform, lf.cranks
-        note = (
-            f"Test 1: t_f = {lf.plan.t_f:.4f} s, IPOPT {lf.plan.iterations} iterations, "
-            f"{lf.plan.solve_time * 1e3:.1f} ms; all serial limits hold: {lf.plan.check.holds()}"
-        )
-    else:
-        b = baseline(layout, dt=args.dt)
-        t, q, platform, cranks = b.t, b.q, b.platform, b.cranks
-        trig = "never" if b.t_trigger is None else f"at t = {b.t_trigger:.2f} s"
-        note = f"Test 2: {t[-1]:.2f} s at 30 mm/s; offset motion triggered {trig}"
+    lam = LAMBDA if args.lam is None else args.lam
+    turn = END_TURN if args.end_turn is None else np.radians(args.end_turn)
+    plan = "leader_follower" if args.test == 1 else "baseline"
+    b = branch2(plan, end_turn=turn, dt=args.dt, lam=lam)
+    t, q, platform, cranks, note = b.t, b.q, b.platform, b.cranks, b.note
     out = args.output
     out.mkdir(parents=True, exist_ok=True)
     joints = [f"q[{j}]" for j in range(1, 7)]

@@ -1,15 +1,20 @@
-"""`cosim plan joint`: printed numbers, the CSV the `table` unit plays, the plot, bad input."""
+"""`cosim plan joint`: printed numbers, the CSV the `table` unit plays, the plot, bad input;
+`cosim plan layup`: the tables of both robots, the same plan as the cooperative scenario's."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cosim.cli import main
+from cosim.scenario.apply import plan_scenario
 from cosim.units.signals import Table
 from planning import quintic
 
 QF = "--qf=pi/6,pi/6,-pi/3,-pi/6,pi/4,pi/6"
+SCENARIOS = Path(__file__).parent.parent / "scenarios"
 
 
 def test_plan_joint_prints_writes_a_playable_table_and_a_plot(tmp_path, capsys):
@@ -79,3 +84,18 @@ def test_plan_layup_writes_tables_for_both_robots(tmp_path, capsys, test):
     assert (tmp_path / "layup.png").stat().st_size > 10_000
     if test == "2":
         assert "offset motion triggered at t = " in out
+
+
+@pytest.mark.parametrize("test, scenario", [("1", "layup_test1.yaml"), ("2", "layup_test2.yaml")])
+def test_plan_layup_is_the_scenarios_branch2_reference(tmp_path, capsys, test, scenario):
+    """With its defaults `cosim plan layup` writes exactly the branch-2 motion that the
+    scenario's reference units play after the trigger: one cell layout, one plan."""
+    assert main(["plan", "layup", "--test", test, "-o", str(tmp_path)]) == 0
+    capsys.readouterr()
+    plan = plan_scenario(SCENARIOS / scenario, [SCENARIOS])
+    lead, follow = (plan.system.units[u].unit for u in ("lead", "follow"))
+    serial = np.loadtxt(tmp_path / "serial.csv", delimiter=",", skiprows=1)
+    parallel = np.loadtxt(tmp_path / "parallel.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(serial[:, 1:], lead.main[0].y)
+    np.testing.assert_array_equal(parallel[:, 1:7], follow.main[0].y)
+    assert serial[-1, 0] == pytest.approx(lead.t_f, abs=1e-12)
