@@ -9,6 +9,9 @@ run the same checks first). A setting added here is known to all three.
 
 `name` is the entry's key in its section (`metrics: {joint_tracking: ...}`), never a YAML key.
 Windows are `[start]` or `[start, stop]` durations; `start` and `stop` give them in seconds.
+With `after: <event>` they count from the instant that event was raised, read from the run's
+own record (`<event>.raised`, `<event>.at`), so a changed scenario cannot silently mis-window
+the table; `bounds(rec)` gives the absolute window of a recorded run.
 """
 
 from __future__ import annotations
@@ -36,9 +39,11 @@ def entry_name(doc: str) -> Any:
 
 
 class _Windowed:
-    """`window` ([start] or [start, stop], ns) in seconds."""
+    """`window` ([start] or [start, stop], ns) in seconds, from `after`'s instant if set."""
 
+    name: str
     window: tuple[int, ...]
+    after: str | None
 
     @property
     def start(self) -> float:
@@ -47,6 +52,33 @@ class _Windowed:
     @property
     def stop(self) -> float | None:
         return to_s(self.window[1]) if len(self.window) > 1 else None
+
+    def bounds(self, rec: Any, what: str) -> tuple[float, float | None]:
+        """(start, stop) in s of the run recorded in `rec` (a cosim.recording.Recording):
+        `window` itself, or shifted to the instant event `after` was raised (ValueError if
+        it never was)."""
+        if not self.after:
+            return self.start, self.stop
+        raised = rec.signal(f"{self.after}.raised")[:, 0]
+        if len(raised) == 0 or raised[-1] < 0.5:
+            raise ValueError(
+                f"{what} {self.name!r}: after: event {self.after!r} was never raised in this run, "
+                "so the window has no start"
+            )
+        t0 = float(rec.signal(f"{self.after}.at")[-1, 0])
+        return t0 + self.start, None if self.stop is None else t0 + self.stop
+
+    def _after_problems(self, sizes: Mapping[str, int]) -> Problems:
+        if not self.after:
+            return []
+        missing = [
+            f"{self.after}.{p}" for p in ("raised", "at") if f"{self.after}.{p}" not in sizes
+        ]
+        if missing:
+            return [
+                ("after", f"event {self.after!r}: record {missing} (the window counts from it)")
+            ]
+        return []
 
     def _window_problems(self) -> Problems:
         if len(self.window) > 2:
@@ -64,6 +96,7 @@ class MetricSpec(_Windowed):
     signal: str = _setting("", "'unit.port'")
     minus: str | None = _setting(None, "'unit.port': the metric is of signal - minus")
     window: tuple[Duration, ...] = _setting((), "[start] or [start, stop]; () = the whole run")
+    after: str | None = _setting(None, "event name: the window counts from its raising instant")
     stats: tuple[Stat, ...] = _setting(("mae", "rmse"), "statistics to report")
     scale: float = _setting(1.0, "multiply before reporting (1000: m -> mm, rad -> 1e-3 rad)")
     unit: str = _setting("", "label of the scaled unit, e.g. '1e-3 rad', 'mm'")
@@ -87,6 +120,7 @@ class PlotSpec(_Windowed):
     title: str = _setting("", "figure title")
     ylabel: str = _setting("", "y axis label with unit, e.g. 'Error (1e-3 rad)'")
     window: tuple[Duration, ...] = _setting((), "[start] or [start, stop]; () = the whole run")
+    after: str | None = _setting(None, "event name: the window counts from its raising instant")
     scale: float = _setting(1.0, "multiply values before plotting")
     labels: tuple[str, ...] = _setting((), "per component subplot titles")
     legend: tuple[str, ...] = _setting((), "per signal legend entries (default the signal)")
@@ -125,7 +159,7 @@ def _count_problems(spec: Any, keys: tuple[str, ...], n: int, what: str) -> Prob
 
 def check_metric(spec: MetricSpec, sizes: Mapping[str, int]) -> Problems:
     """Everything wrong with a metric's settings, given the size of each recorded signal."""
-    out = spec._window_problems()
+    out = spec._window_problems() + spec._after_problems(sizes)
     unknown = [s for s in spec.stats if s not in STAT_NAMES]
     if unknown or not spec.stats:
         out.append(("stats", f"unknown stats {unknown} (known: {list(STAT_NAMES)})"))
@@ -151,7 +185,7 @@ def check_plot(spec: PlotSpec, sizes: Mapping[str, int]) -> Problems:
     """Everything wrong with a plot's settings, given the size of each recorded signal."""
     if not spec.signals:
         return [("signals", "a plot needs at least one signal")]
-    out = spec._window_problems()
+    out = spec._window_problems() + spec._after_problems(sizes)
     found: list[tuple[str, int]] = []
     for text in spec.signals:
         parts = [p.strip() for p in text.split(" - ")]

@@ -62,10 +62,11 @@ def compute_metric(rec: Recording, spec: MetricSpec) -> dict:
     if problems:
         key, message = problems[0]
         raise ValueError(f"metric {spec.name!r}: {key}: {message}")
-    window = rec.window(spec.start, spec.stop)
+    start, stop = spec.bounds(rec, "metric")
+    window = rec.window(start, stop)
     if len(window) == 0:
         raise ValueError(
-            f"metric {spec.name!r}: no samples in window [{spec.start}, {spec.stop}] s "
+            f"metric {spec.name!r}: no samples in window [{start}, {stop}] s "
             f"(recording covers [{_span(rec)}] s)"
         )
     values = error_signal(window, spec.signal, spec.minus, spec.wrap_angles)
@@ -78,16 +79,19 @@ def compute_metric(rec: Recording, spec: MetricSpec) -> dict:
     for label, i, scale in zip(labels, chosen, scales, strict=True):
         e = values[:, i] * scale
         components[label] = {s: _finite(STATS[s](e)) for s in spec.stats}
-    return {
+    out = {
         "signal": spec.signal,
         "minus": spec.minus,
-        "window": [spec.start, float(window.time[-1])],
+        "window": [start, float(window.time[-1])],
         "unit": units[0] if len(set(units)) == 1 else "",  # "" = mixed, see "units"
         "units": dict(zip(labels, units, strict=True)),
         "samples": len(window),
         "stats": list(spec.stats),
         "components": components,
     }
+    if spec.after:  # the window counts from this event's instant (only then: same JSON as before)
+        out["after"] = spec.after
+    return out
 
 
 def compute_metrics(rec: Recording, specs: Sequence[MetricSpec]) -> dict:

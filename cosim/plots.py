@@ -54,9 +54,10 @@ def _sizes(rec: Recording) -> dict[str, int]:
 def _series(rec: Recording, spec: PlotSpec) -> tuple[np.ndarray, list[np.ndarray], list[int]]:
     """Time, one (n, size) array per signal (windowed, wrapped, scaled) and the components."""
     _raise_first(spec, check_plot(spec, _sizes(rec)))
-    window = rec.window(spec.start, spec.stop)
+    start, stop = spec.bounds(rec, "plot")
+    window = rec.window(start, stop)
     if len(window) == 0:
-        raise ValueError(f"plot {spec.name!r}: no samples in window [{spec.start}, {spec.stop}] s")
+        raise ValueError(f"plot {spec.name!r}: no samples in window [{start}, {stop}] s")
     arrays = [window.evaluate(s) for s in spec.signals]
     chosen = list(spec.components) or list(range(arrays[0].shape[1]))
     scale = np.asarray(spec.scales, dtype=float) if spec.scales else spec.scale

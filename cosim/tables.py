@@ -60,7 +60,8 @@ def _describe(name: str, metric: Mapping) -> str:
     if metric.get("minus"):
         what = f"`{metric['signal']} - {metric['minus']}`"
     start, stop = metric["window"]
-    return f"{what} over [{start:g}, {stop:g}] s, {metric['samples']} samples."
+    since = f" (from event `{metric['after']}`)" if metric.get("after") else ""
+    return f"{what} over [{start:g}, {stop:g}] s{since}, {metric['samples']} samples."
 
 
 def metric_table(name: str, metric: Mapping) -> str:

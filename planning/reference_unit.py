@@ -16,6 +16,12 @@ still settling on A, its remainder is added (q = lead_in(t) + branch2(t - t_s) -
 reference stays continuous.
 A `table` unit could play the same samples (`cosim plan layup` writes them as CSV), but it
 would give y_ddot = 0 and could not switch at the event.
+
+Per step the unit evaluates `Sampled.at` (the definition) through `_Stacked`: the serial
+robot's joints and roller pose side by side in one table, differences of the derivatives
+precomputed, written into one fresh array per step (the outputs are views of it). Every value
+goes through the same floating-point operations in the same order, so the outputs are the same
+bytes as `Sampled.at`'s (tests/test_planning_reference_unit.py).
 """
 
 from __future__ import annotations
@@ -56,8 +62,57 @@ class LayupReferenceOptions:
     )
 
 
-def _part(refs: RobotReferences, robot: str) -> tuple[Sampled, Sampled]:
-    return (refs.parallel, refs.parallel) if robot == "parallel" else (refs.serial, refs.roller)
+def _part(refs: RobotReferences, robot: str) -> tuple[Sampled, ...]:
+    return (refs.parallel,) if robot == "parallel" else (refs.serial, refs.roller)
+
+
+class _Stacked:
+    """`Sampled.at` of signals on one grid, evaluated side by side into given rows (the same
+    operations, in the same order, element by element: the same bytes)."""
+
+    def __init__(self, parts: tuple[Sampled, ...]):
+        self.dt, n = parts[0].dt, len(parts[0].y)
+        if any(p.dt != self.dt or len(p.y) != n for p in parts):
+            raise ValueError("stacked signals must share their grid")
+        self.n, self.duration = n, parts[0].duration
+        self.y = np.hstack([p.y for p in parts])
+        self.v = np.hstack([p.y_dot for p in parts])
+        self.a = np.hstack([p.y_ddot for p in parts])
+        m = self.y.shape[1]
+        # per interval k: the rows y0, v0, y1, v1 of the Hermite sum, and [v | a] with its
+        # difference to the next point (v1 - v0 | a1 - a0)
+        self.hermite = np.stack([self.y[:-1], self.v[:-1], self.y[1:], self.v[1:]], axis=1)
+        self.va = np.hstack([self.v, self.a])
+        self.dva = self.va[1:] - self.va[:-1]
+        self.coef, self.terms = np.zeros((4, 1)), np.zeros((4, m))
+
+    def into(self, t: float, out: np.ndarray) -> None:
+        """out[0], out[1], out[2] = y, y_dot, y_ddot at time t (as Sampled.at); out is a
+        C-contiguous (3, m) array."""
+        if t < 0.0 or t > self.duration:  # held: at rest
+            out[0] = self.y[0] if t < 0.0 else self.y[-1]
+            out[1:] = 0.0
+            return
+        if t == self.duration:
+            out[0], out[1], out[2] = self.y[-1], self.v[-1], self.a[-1]
+            return
+        x = t / self.dt
+        k = min(int(x), self.n - 2)
+        u = x - k
+        if u == 0.0:
+            out[0], out[1], out[2] = self.y[k], self.v[k], self.a[k]
+            return
+        h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+        h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+        c, terms, y = self.coef, self.terms, out[0]
+        c[0, 0], c[1, 0], c[2, 0], c[3, 0] = h00, h10 * self.dt, h01, h11 * self.dt
+        np.multiply(c, self.hermite[k], out=terms)  # h00 y0, h10 dt v0, h01 y1, h11 dt v1
+        np.add(terms[0], terms[1], out=y)  # summed in that order
+        y += terms[2]
+        y += terms[3]
+        rates = out[1:].reshape(-1)  # [y_dot | y_ddot] = [v0 | a0] + u [v1 - v0 | a1 - a0]
+        np.multiply(u, self.dva[k], out=rates)
+        np.add(self.va[k], rates, out=rates)
 
 
 class LayupReference(Unit):
@@ -72,6 +127,11 @@ class LayupReference(Unit):
         base = tuple(float(v) for v in base)
         pre, main = references(plan, base, home, tuple(timing), float(np.radians(turn)))
         self.pre, self.main = _part(pre, robot), _part(main, robot)
+        self._pre, self._main = _Stacked(self.pre), _Stacked(self.main)
+        # what the branch-2 motion starts from (the lead-in at rest at A): y, 0, 0
+        self._first = np.zeros((3, self._pre.y.shape[1]))
+        self._first[0] = self._pre.y[-1]
+        self._held = np.zeros_like(self._first)  # the lead-in's sample after the start
         self.e_at = main.flange_at_a
         self.t_f = main.t_f
         self.started_ns: int | None = None
@@ -109,32 +169,24 @@ class LayupReference(Unit):
         self._out = self._compute(t_ns)
 
     def get_outputs(self) -> dict[str, np.ndarray]:
-        return {k: v.copy() for k, v in self._out.items()}
+        return dict(self._out)  # views of this step's fresh array: never written again
 
     def _compute(self, t_ns: int) -> dict[str, np.ndarray]:
         if self.robot == "target":
             return {"E_at": self.e_at.copy()}
-        y, roller = pre = self._sample(self.pre, 0, t_ns)
-        if self.started_ns is not None:  # + the lead-in's remainder (0 once it rests at A)
-            y, roller = self._sample(self.main, self.started_ns, t_ns)
-            y = tuple(a + b - c for a, b, c in zip(y, pre[0], _first(self.pre[0]), strict=True))
-            roller = tuple(
-                a + b - c for a, b, c in zip(roller, pre[1], _first(self.pre[1]), strict=True)
-            )
-        out = {"y": y[0], "y_dot": y[1], "y_ddot": y[2]}
+        out = np.empty_like(self._first)
+        t = t_ns / 1e9  # integers: the same instant in every process
+        if self.started_ns is None:
+            self._pre.into(t, out)
+        else:  # branch 2 + the lead-in's remainder (0 once it rests at A), in that order
+            self._main.into((t_ns - self.started_ns) / 1e9, out)
+            self._pre.into(t, self._held)
+            out += self._held
+            out -= self._first
+        ports = {"y": out[0, :6], "y_dot": out[1, :6], "y_ddot": out[2, :6]}
         if self.robot == "serial":
-            out["roller_d"] = roller[0]
-        return out
-
-    @staticmethod
-    def _sample(part: tuple[Sampled, Sampled], t0_ns: int, t_ns: int):
-        t = (t_ns - t0_ns) / 1e9  # integers: the same instant in every process
-        return part[0].at(t), part[1].at(t)
-
-
-def _first(s: Sampled) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The lead-in's end values: what the branch-2 motion starts from (rest at A)."""
-    return s.y[-1], np.zeros_like(s.y[-1]), np.zeros_like(s.y[-1])
+            ports["roller_d"] = out[0, 6:]
+        return ports
 
 
 def _build(req: UnitRequest) -> Unit:

@@ -19,7 +19,9 @@ from link_testlib import ROOT, free_port, on_port, run_split
 
 from afp_cell.rss_geometry import CRANK_LIMIT
 from cosim.cli import main
+from cosim.metrics import compute_metric
 from cosim.recording import read_csv
+from cosim.scenario.apply import plan_scenario
 from planning.cell_check import roller_contact, stand_off_error
 from planning.cooperative import CELL_BASE
 from planning.limits import JointLimits
@@ -74,6 +76,18 @@ def test_trigger_fires_once_at_the_first_29hz_sample_satisfying_the_condition(ru
 
     verdicts = [holds(i) for i in rows]
     assert verdicts[-1] and not any(verdicts[:-1])
+
+
+def test_layup_test1_tables_count_from_the_recorded_trigger(run):
+    """Tables 4.1-4.3 of layup_test1 are over the branch-2 motion: their window starts at the
+    trigger instant this run recorded (the shortened lead-in moves it), not at a fixed time."""
+    k = trigger_index(run)
+    t_trig = run.signal("trigger.at")[-1, 0]
+    plan = plan_scenario(ROOT / "scenarios" / "layup_test1.yaml", [SCENARIO.parent])
+    for spec in plan.scenario.metrics.values():
+        m = compute_metric(run, spec)
+        assert m["after"] == "trigger" and m["window"][0] == t_trig, spec.name
+        assert m["samples"] == int(np.sum(run.time >= run.time[k] - 1e-9)), spec.name
 
 
 def test_parallel_robot_does_not_move_before_the_trigger(run):
