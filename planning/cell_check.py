@@ -7,6 +7,12 @@ Inputs are what the plants report, row by row: the serial robot's roller frame F
 the roller's contact point C0 = origin(F_r) + d z_r should lie on the path's branch surface; we
 measure the roller origin's signed distance to the surface of the branch it is over (minus d,
 the stand-off error) and the angle between z_r and the inward surface normal there.
+
+Crank torques: the thesis publishes no torque limit of the 6-RSS actuators (no motor, gearbox
+or rating in chapters 3-6; only the crank range (-0.9948, 0.9948) rad, eq. 4.24 and [107]), so
+what can be stated is the torque itself: the holding torque of the plant's pose in closed form
+(virtual work, afp_cell.rss_statics), against which the run's crank torques are checked, and
+their peak over the run.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import numpy as np
 
 from afp_cell.mandrel import YMandrel
 from afp_cell.poses import pose_to_transform
+from afp_cell.rss_geometry import RSSGeometry
+from afp_cell.rss_statics import static_crank_torques
 from planning.fiber_paths import STAND_OFF
 
 
@@ -60,3 +68,12 @@ def roller_contact(
 def stand_off_error(contact: Contact) -> np.ndarray:
     """Stand-off minus d (m)."""
     return contact.stand_off - STAND_OFF
+
+
+def holding_torques(
+    pose: np.ndarray, stage: float = 0.0, mandrel: YMandrel | None = None
+) -> np.ndarray:
+    """Crank torques (n, 6) that hold the parallel robot at rest at each platform pose (n, 6),
+    the stage at `stage` (module docstring): the static part of what its cranks must give."""
+    geom, m = RSSGeometry(), mandrel or YMandrel()
+    return np.array([static_crank_torques(geom, m, p, stage) for p in pose])

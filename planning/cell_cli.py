@@ -2,7 +2,8 @@
 
 Writes cell.png (the cell at the trigger instant and at the end) and, with --gif, layup.gif
 (the whole run) into the folder, with the geometric check measured from the two plants:
-the roller's stand-off and normality along branch 1 and after the trigger.
+the roller's stand-off and normality along branch 1 and after the trigger, and the crank
+torques' peak beside the holding torque of the plant's pose (no published limit: cell_check).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def add_cell_parser(what) -> None:
 
 
 def run_cell(args: argparse.Namespace) -> int:
-    from planning.cell_check import roller_contact, stand_off_error
+    from planning.cell_check import holding_torques, roller_contact, stand_off_error
     from planning.cell_plot import animate, plot_cell, read_run
     from planning.leader_follower import CellLayout
 
@@ -55,6 +56,13 @@ def run_cell(args: argparse.Namespace) -> int:
                 f"{label}: stand-off error {err[mask].min():+.3f} .. {err[mask].max():+.3f} mm, "
                 f"normal within {np.degrees(c.max_tilt(mask)):.3f} deg"
             )
+    if "transformer.tau" in run:
+        tau = run["transformer.tau"]
+        rest = np.abs(tau - holding_torques(run["parallel.pose"])).max()
+        print(
+            f"crank torques: peak {np.abs(tau).max():.2f} N m, within {rest:.3f} N m of the "
+            "holding torque of the plant's pose (the thesis gives no limit)"
+        )
     if args.gif:
         print(f"animation: {animate(args.results / 'layup.gif', run, layout)}")
     return 0

@@ -29,6 +29,7 @@ from planning.leader_follower import CellLayout, rotation_about  # noqa: E402
 
 SIGNALS = ("serial.q", "serial.roller_pose", "parallel.pose", "parallel.theta")
 MANDREL = "parallel.mandrel_pose"
+OPTIONAL = ("transformer.tau",)  # read when recorded: the crank torques of the check
 
 
 def read_run(folder: Path) -> dict[str, np.ndarray]:
@@ -48,6 +49,10 @@ def read_run(folder: Path) -> dict[str, np.ndarray]:
                 f"{path}: the run did not record {name} (record it to draw the cell)"
             )
         out[name] = data[:, cols]
+    for name in OPTIONAL:
+        cols = [i for i, h in enumerate(header) if h.startswith(name + "[")]
+        if cols:
+            out[name] = data[:, cols]
     return out
 
 

@@ -101,16 +101,25 @@ units:
     period: 34.483 ms
     build: {window: 80, q_rule: estimate}
     parameters:
-      # S: per-axis variance of 300 static frames of this sensor model at A (world frame)
+      # S: per-axis variance of 300 static frames of this camera model at A (world frame;
+      # thesis 3.5: tests/camera_noise.py, recomputed by tests/test_cooperative_layup.py)
       s_diag: [6.0e-09, 4.2e-09, 1.4e-09, 4.2e-07, 1.3e-07, 4.8e-07]  # m^2, rad^2
       q0_diag: [1.414e-12, 1.414e-12, 1.414e-12, 1.414e-12, 1.414e-12, 1.414e-12,
                 4.756e-09, 4.756e-09, 4.756e-09, 4.756e-09, 4.756e-09, 4.756e-09]
       p0_diag: [6.0e-09, 4.2e-09, 1.4e-09, 4.2e-07, 1.3e-07, 4.8e-07,
                 2.5e-3, 2.5e-3, 2.5e-3, 2.7e-3, 2.7e-3, 2.7e-3]
-  akf_platform:              # X_a: the platform in the base target's frame (pbvs_base's AKF)
+  akf_platform:              # X_a: the platform in the base target's frame (the PBVS chain's AKF)
     kind: controller
     controller: akf
     period: 34.483 ms
+    # S: the thesis' (the AKF's default), NOT this camera's static noise (thesis 3.5, [99];
+    # tests/camera_noise.py measures it: std 121, 118, 63 um and 0.35, 0.28, 0.26 mrad over the
+    # home pose and 5 follower poses, 4-9 x the thesis' in position). With the camera's S the
+    # adaptive Q's rate part shrinks over the 8 s the platform rests before the trigger (x:
+    # 1.9e-7 against 9.6e-6 (m/s)^2 at the trigger), the filtered rate then lags the follower's
+    # start and the branch-2 bands get worse: stand-off -1.8 .. +2.2 mm (thesis S: -0.25 ..
+    # +1.9), normal 1.64 deg (0.73; target 1 deg); windows 10/40 or the 'estimate' rule did
+    # not mend it (README). tests/test_cooperative_layup.py recomputes the camera's S.
 
 events:
   trigger:                   # E_a = E_at: 0.2 mm on the position, 2 mrad on each angle
@@ -189,6 +198,11 @@ metrics:
     scale: 1000
     unit: mm
     labels: [X position, Y position, Z position]
+  crank_torque:              # the 6-RSS crank torques the built-in PID is driven to (eq. 5.49): the
+    signal: transformer.tau  # thesis gives no actuator torque limit (planning/cell_check.py)
+    stats: [max_abs, rms]
+    unit: N m
+    labels: [Crank 1, Crank 2, Crank 3, Crank 4, Crank 5, Crank 6]
 
 plots:
   joint_errors:              # Fig. 4.10

@@ -13,16 +13,20 @@ Zenoh up to just after the trigger::
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+from camera_noise import static_variance
 from link_testlib import ROOT, free_port, on_port, run_split
 
 from afp_cell.rss_geometry import CRANK_LIMIT
+from controllers.akf import S_DIAG
 from cosim.cli import main
 from cosim.metrics import compute_metric
 from cosim.recording import read_csv
 from cosim.scenario.apply import plan_scenario
-from planning.cell_check import roller_contact, stand_off_error
+from planning.cell_check import holding_torques, roller_contact, stand_off_error
 from planning.cooperative import CELL_BASE
 from planning.limits import JointLimits
 
@@ -90,6 +94,25 @@ def test_layup_test1_tables_count_from_the_recorded_trigger(run):
         assert m["samples"] == int(np.sum(run.time >= run.time[k] - 1e-9)), spec.name
 
 
+def test_akf_s_against_the_cameras_static_noise():
+    """akf_serial's S is the camera model's static noise at A (thesis 3.5), recomputed with
+    another seed; akf_platform keeps the thesis' S, which this camera's static noise exceeds
+    3.8-8.5 x in std on x, y, z (measured; the scenario says why it is kept)."""
+    system = plan_scenario(SCENARIO, [SCENARIO.parent]).system
+    camera, e_at = system.units["camera"].unit, system.units["target"].unit.e_at
+    home = np.asarray(system.units["parallel"].parameters["pose0"], float)
+    branch2 = system.units["follow"].unit.main[0].y
+    poses = [home, *branch2[np.linspace(0, len(branch2) - 1, 6).astype(int)[1:]]]
+    scenes = [{"serial_ee_true": e_at, "platform_true": p, "base_true": np.zeros(6)} for p in poses]
+    s_serial = np.asarray(system.units["akf_serial"].parameters["s_diag"], float)
+    np.testing.assert_allclose(
+        s_serial, static_variance(camera, scenes[:1], "serial_ee_pose", 300), rtol=0.2
+    )
+    assert "s_diag" not in system.units["akf_platform"].parameters
+    s_platform = static_variance(camera, scenes, "platform_rel", 300)
+    assert np.all(np.sqrt(s_platform[:3] / np.asarray(S_DIAG[:3])) > 3.0)
+
+
 def test_parallel_robot_does_not_move_before_the_trigger(run):
     k = trigger_index(run)
     pose = run.signal("parallel.pose")
@@ -110,6 +133,21 @@ def test_no_joint_actuator_or_torque_limit_is_crossed(run):
     assert np.all(np.abs(tau) <= lim.array("tau_max"))
     assert np.degrees(np.abs(q[:, 4]).max()) < 120.0  # joint 5 clear of the thesis' limit
     assert np.abs(run.signal("parallel.theta")).max() < CRANK_LIMIT
+
+
+def test_crank_torques_are_the_holding_torques_of_the_plants_pose(result):
+    """The thesis gives no crank torque limit (planning/cell_check.py); what is stated: along
+    the run the crank torques (transformer.tau, what the built-in PID is driven to) stay within
+    5 % of the peak holding torque of the plant's pose, by virtual work in closed form (the
+    follower is slow: measured 0.13 N m of 12.6 N m on the full run), and the table reports
+    their peak."""
+    run, folder = result
+    tau = run.signal("transformer.tau")
+    hold = holding_torques(run.signal("parallel.pose"))
+    assert np.abs(tau - hold).max() < 0.05 * np.abs(hold).max()
+    table = json.loads((folder / "metrics.json").read_text())["crank_torque"]["components"]
+    peaks = [table[f"Crank {j + 1}"]["max_abs"] for j in range(6)]
+    np.testing.assert_allclose(peaks, np.abs(tau).max(axis=0), rtol=1e-12)
 
 
 def test_roller_normal_and_stand_off_measured_from_the_plants(run):
