@@ -58,7 +58,8 @@ def baseline(
     sigma = np.minimum(speed * t, path.s[-1])
     q_prev = np.zeros(6)
     qs, mandrels = [], []
-    t_trig, turn = None, None
+    t_trig: float | None = None
+    turn = None
     for k, tk in enumerate(t):
         t_m = t_m0
         if turn is not None and t_trig is not None:
