@@ -54,3 +54,33 @@ def test_outputs_are_the_bytes_of_the_definition(plan, robot, period, trigger_ns
     for t_ns, copy, held in kept[:: max(1, len(kept) // 50)]:
         for port in copy:
             assert held[port].tobytes() == copy[port].tobytes(), (port, t_ns)
+
+
+def test_follower_reference_starts_smoothly_on_the_trigger_instant():
+    """What the PBVS chain is given at the trigger (29 Hz): the held home pose up to and AT
+    the raising instant (the plan's time 0, at rest), moving from the next sample on; velocity
+    and acceleration start from rest (the acceleration within 3 % of its peak: the second
+    differences of the platform poses at the plan's start, measured 2.1 %), and y_dot, y_ddot
+    are the derivatives of y along the whole branch-2 motion."""
+    period, k0 = 34_483_000, 242  # the scenario's trigger: 8.345 s
+    unit = LayupReference("follow", "parallel", "leader_follower", CELL_BASE)
+    unit.setup({}, 0)
+    outs = []
+    for k in range(k0 - 2, k0 + 3):
+        unit.set_inputs({"start": np.array([float(k >= k0)])})
+        unit.do_step(k * period, period)
+        outs.append(unit.get_outputs())
+    home = unit.pre[0].y[-1]
+    for o in outs[:3]:  # before and at the trigger (to rounding: the held lead-in is sampled)
+        np.testing.assert_allclose(o["y"], home, rtol=0, atol=1e-15)
+    main = unit.main[0]
+    for j in (3, 4):  # then the plan, its time 0 at the trigger instant
+        np.testing.assert_allclose(outs[j]["y"], main.at((j - 2) * period / 1e9)[0], atol=1e-15)
+        assert np.abs(outs[j]["y"] - home).max() > 1e3 * 1e-15
+    assert np.abs(outs[2]["y_dot"]).max() < 1e-4 * np.abs(main.y_dot).max()
+    assert np.abs(outs[2]["y_ddot"]).max() < 0.03 * np.abs(main.y_ddot).max()
+    h = 1e-4
+    for t in np.linspace(h, main.duration - h, 97):
+        (yp, vp, _), (ym, vm, _), (_, v, a) = main.at(t + h), main.at(t - h), main.at(t)
+        np.testing.assert_allclose((yp - ym) / (2 * h), v, atol=1e-3 * np.abs(main.y_dot).max())
+        np.testing.assert_allclose((vp - vm) / (2 * h), a, atol=2e-2 * np.abs(main.y_ddot).max())
