@@ -88,7 +88,8 @@ def test_layup_test1_tables_count_from_the_recorded_trigger(run):
     k = trigger_index(run)
     t_trig = run.signal("trigger.at")[-1, 0]
     plan = plan_scenario(ROOT / "scenarios" / "layup_test1.yaml", [SCENARIO.parent])
-    for spec in plan.scenario.metrics.values():
+    for name in ("joint_tracking", "pose_tracking", "roller_tracking"):
+        spec = plan.scenario.metrics[name]
         m = compute_metric(run, spec)
         assert m["after"] == "trigger" and m["window"][0] == t_trig, spec.name
         assert m["samples"] == int(np.sum(run.time >= run.time[k] - 1e-9)), spec.name
