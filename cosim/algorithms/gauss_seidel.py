@@ -247,6 +247,7 @@ class GaussSeidel(Algorithm):
                     if final or self.stop_request is not None or not run.fits(t_ns, self._stop):
                         run.detach()  # an instant the Python path steps (native_runs)
                     else:
+                        slot = slots[0]  # names a failure reading its inputs
                         failed = run.step(t_ns)
                         if failed is None:
                             continue
