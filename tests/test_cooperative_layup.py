@@ -160,10 +160,11 @@ def test_roller_normal_and_stand_off_measured_from_the_plants(run):
     # on branch 1 and the pivot (the roller on the path, the parallel robot still): the bands
     on_path = (run.time > run.time[k] - 1.4) & (run.time < run.time[k])
     assert np.abs(err[on_path]).max() < 5e-4 and np.degrees(c.max_tilt(on_path)) < 1.0
-    # on branch 2 the normal holds (0.73 deg measured on the full run) but the stand-off misses
-    # the 0.5 mm target: the 29 Hz PBVS loop lags the follower (-0.25 .. +1.9 mm, README)
+    # on branch 2 the normal holds (0.64 deg here, 0.73 deg on the full run) but the stand-off
+    # misses the 0.5 mm target: the platform's error in the 29 Hz PBVS loop grows with the
+    # follower's travel (+0.015 .. +1.89 mm here, -0.25 .. +1.87 mm on the full run, README)
     after = run.time >= run.time[k]
-    assert np.abs(err[after]).max() < 2.5e-3 and np.degrees(c.max_tilt(after)) < 1.0
+    assert np.abs(err[after]).max() < 2.0e-3 and np.degrees(c.max_tilt(after)) < 1.0
 
 
 def test_split_over_zenoh_is_byte_identical_through_the_trigger(tmp_path):
