@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from camera_noise import static_variance
 
 from cosim.compare import run_comparison
 from cosim.recording import read_csv
@@ -57,18 +58,10 @@ def test_s_is_the_static_noise_of_the_camera(comparison):
     plan, results = comparison
     system = plan.variants["DRNN-ASMC"].system
     s_diag = np.asarray(system.units["akf"].parameters["s_diag"], float)
-    camera = system.units["camera"].unit
-    camera.setup({"seed": np.array([11.0])}, 0)
     rec = read_csv(results["DRNN-ASMC"].csv)
     poses = rec.signal("reference.y")[np.linspace(0, len(rec) - 1, 5).astype(int)]
-    variances = []
-    for pose in poses:
-        camera.set_inputs({"platform_true": pose, "base_true": np.zeros(6)})
-        frames = []
-        for _ in range(150):
-            camera.do_step(0, 0)
-            frames.append(camera.get_outputs()["platform_rel"])
-        variances.append(np.var(frames, axis=0))
-    np.testing.assert_allclose(s_diag, np.mean(variances, axis=0), rtol=0.2)
+    scenes = [{"platform_true": pose, "base_true": np.zeros(6)} for pose in poses]
+    static = static_variance(system.units["camera"].unit, scenes, "platform_rel", frames=150)
+    np.testing.assert_allclose(s_diag, static, rtol=0.2)
     moving = rec.signal("camera.platform_rel") - rec.signal("robot.pose")
     np.testing.assert_allclose(np.std(moving[30:], axis=0), np.sqrt(s_diag), rtol=0.15)
