@@ -75,9 +75,8 @@ class _Windowed:
             f"{self.after}.{p}" for p in ("raised", "at") if f"{self.after}.{p}" not in sizes
         ]
         if missing:
-            return [
-                ("after", f"event {self.after!r}: record {missing} (the window counts from it)")
-            ]
+            message = f"event {self.after!r}: {missing} not recorded (the window counts from it)"
+            return [("after", message)]
         return []
 
     def _window_problems(self) -> Problems:

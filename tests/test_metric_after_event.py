@@ -52,7 +52,7 @@ def test_an_event_never_raised_is_an_error_naming_it():
 def test_an_unrecorded_event_is_a_preflight_problem():
     sizes = {"ref.y": 1, "trig.raised": 1}
     assert check_metric(metric(after="trig"), sizes) == [
-        ("after", "event 'trig': record ['trig.at'] (the window counts from it)")
+        ("after", "event 'trig': ['trig.at'] not recorded (the window counts from it)")
     ]
     plot = PlotSpec(name="p", signals=("ref.y",), after="nope")
     assert [k for k, _ in check_plot(plot, sizes)] == ["after"]
