@@ -23,7 +23,7 @@ import ast
 import csv
 import io
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -55,10 +55,13 @@ _ROWS_WIDTH = 20  # digits the row count of a .npy header may grow to
 
 @dataclass
 class Recording:
-    """Recorded time series: `time` (n,) in seconds and `signals` "unit.port" -> (n, size)."""
+    """Recorded time series: `time` (n,) in seconds and `signals` "unit.port" -> (n, size)
+    of floats; `texts` holds the text and bytes ports (FMI String, Binary) as (n, size)
+    object arrays of str / bytes, apart: analyses work on numbers."""
 
     time: np.ndarray
     signals: dict[str, np.ndarray]
+    texts: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.time = np.asarray(self.time, dtype=float).reshape(-1)
@@ -148,6 +151,8 @@ def read_csv(path: str | Path) -> Recording:
     except ValueError as e:
         raise CsvFormatError(f"{path}: {e}") from None
     rows = [line for line in lines[1:] if line.strip()]
+    if rows and ('"' in rows[0] or ",0x" in rows[0]):
+        return _read_with_texts(path, rows, groups, len(header))
     data = _parse_rows(path, rows, len(header))
     signals: dict[str, np.ndarray] = {}
     col = 1
@@ -155,6 +160,79 @@ def read_csv(path: str | Path) -> Recording:
         signals[name] = data[:, col : col + size]
         col += size
     return Recording(data[:, 0].copy(), signals)
+
+
+def quote_text(value: str) -> str:
+    """A text field: quoted, `"` doubled, backslash / CR / LF escaped (module docstring)."""
+    escaped = value.replace("\\", "\\\\").replace("\r", "\\r").replace("\n", "\\n")
+    return '"' + escaped.replace('"', '""') + '"'
+
+
+def unquote_text(field: str) -> str:
+    """The text of a field written by quote_text."""
+    inner = field[1:-1].replace('""', '"')
+    out, k = [], 0
+    while k < len(inner):
+        c = inner[k]
+        if c == "\\" and k + 1 < len(inner):
+            out.append({"n": "\n", "r": "\r"}.get(inner[k + 1], inner[k + 1]))
+            k += 2
+        else:
+            out.append(c)
+            k += 1
+    return "".join(out)
+
+
+def _split(line: str) -> list[tuple[str, bool]]:
+    """The fields of a row, each with whether it was quoted (a text field)."""
+    fields, k, n = [], 0, len(line)
+    while k <= n:
+        if k < n and line[k] == '"':
+            j = k + 1
+            while True:
+                j = line.find('"', j)
+                if j < 0:
+                    raise ValueError("unterminated quoted field")
+                if j + 1 < n and line[j + 1] == '"':
+                    j += 2
+                    continue
+                break
+            fields.append((line[k : j + 1], True))
+            k = j + 2
+        else:
+            j = line.find(",", k)
+            j = n if j < 0 else j
+            fields.append((line[k:j], False))
+            k = j + 1
+    return fields
+
+
+def _read_with_texts(path, rows: list[str], groups, width: int) -> Recording:
+    """Rows holding text ("...") or bytes (0x..) fields (cosim.observers.csvtext's layout)."""
+    table: list[list[object]] = []
+    for k, line in enumerate(rows):
+        try:
+            fields = _split(line)
+            if len(fields) != width:
+                raise ValueError(f"{len(fields)} fields, expected {width}")
+            table.append([
+                unquote_text(f) if quoted
+                else bytes.fromhex(f[2:]) if f.startswith("0x")
+                else float(f)
+                for f, quoted in fields
+            ])  # fmt: skip
+        except ValueError as exc:
+            raise CsvFormatError(f"{path}: line {k + 2}: {exc}") from None
+    data = np.array(table, dtype=object).reshape(len(rows), width)
+    signals, texts, col = {}, {}, 1
+    for name, size in groups:
+        block = data[:, col : col + size]
+        if len(rows) and isinstance(block[0, 0], str | bytes):
+            texts[name] = block
+        else:
+            signals[name] = block.astype(float)
+        col += size
+    return Recording(data[:, 0].astype(float), signals, texts)
 
 
 def _parse_rows(path: str | Path, rows: list[str], width: int) -> np.ndarray:

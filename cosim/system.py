@@ -105,6 +105,14 @@ def check_connection(system: SystemStructure, conn: Connection) -> list[str]:
             )
     if problems:
         return problems
+    text = {"str": "text (FMI String)", "bytes": "bytes (FMI Binary)"}
+    if (out.dtype in text or inp.dtype in text) and out.dtype != inp.dtype:
+        problems.append(
+            f"type mismatch: {conn.src}.{conn.src_port} carries {out.dtype}, "
+            f"{conn.dst}.{conn.dst_port} expects {inp.dtype}: "
+            f"{text.get(out.dtype) or text[inp.dtype]} connects only to its own type"
+        )
+        return problems
     n_out = out.size if conn.src_elements is None else len(conn.src_elements)
     n_in = inp.size if conn.dst_elements is None else len(conn.dst_elements)
     if n_out != n_in:

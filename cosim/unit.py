@@ -124,7 +124,12 @@ class Port:
         return np.broadcast_to(np.asarray(items, dtype=dt), (self.size,)).copy()
 
     def start_value(self) -> np.ndarray:
-        """The start value as a vector of `size` in the port's dtype (zeros if none given)."""
+        """The start value as a vector of `size` in the port's dtype (zeros if none given;
+        text ports: an object array of "" or b"")."""
+        if self.dtype in ("str", "bytes"):
+            out = np.empty(self.size, dtype=object)
+            out[:] = list(self.start) if self.start else ["" if self.dtype == "str" else b""]
+            return out
         if not self.start:
             return np.zeros(self.size, dtype=self.dtype)
         value = np.asarray(self.start, dtype=self.dtype)

@@ -110,7 +110,7 @@ def sweep(root: Path) -> list[Path]:
     for folder in root.glob("build-*"):
         pid = folder.name.split("-")[1] if folder.name.count("-") >= 2 else ""
         if pid.isdigit():
-            stale = int(pid) != os.getpid() and not _alive(int(pid))
+            stale = int(pid) != os.getpid() and not pid_alive(int(pid))
         else:
             try:
                 stale = time.time() - folder.stat().st_mtime > STALE_AFTER_S
@@ -122,11 +122,13 @@ def sweep(root: Path) -> list[Path]:
     return removed
 
 
-def _alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """True if a process with this id exists (also one owned by another user): the one
+    liveness check of folders tagged with their owner's pid (here, cosim.units.tempdirs)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except OSError:
-        return True
+        return True  # exists, owned by someone else
     return True

@@ -251,6 +251,7 @@ def model_description(spec: Model, fmi: int, token: str) -> str:
           f"canGetAndSetFMU{st}": "true", f"canSerializeFMU{st}": "true"}  # fmt: skip
     if fmi == 3:
         cs["hasEventMode"] = "true" if any(v.type == "Clock" for v in spec.variables) else "false"
+    cs |= spec.capabilities.get(fmi, {})
     lines.append(f"  <CoSimulation{_attrs(**cs)}/>")
     if units:
         lines.append("  <UnitDefinitions>")

@@ -11,7 +11,9 @@ file into an FMU. Models (after the FMI standard's reference set):
     integrator   der(x) = gain u; du = gain u,        x: no dependency, du and sum:
                  sum = x + u                          feedthrough; gain from resources
     statespace   der(x) = A x + B u, y = C x          FMI 3 arrays (FMI 2: scalars x[1] ..)
-    clocked      a periodic input clock (FMI 3)       time-based clock
+    clocked      a periodic input clock (FMI 3)       time-based clock (event mode)
+    stepper      x = its own time, pieces = doSteps   Discard, fmi2Pending, early return
+    texts        String (and FMI 3 Binary) ports      text in, text out, a text state
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ class Model:
     step: float = 0.125  # binary fractions: fmpy's steps (differences of n h) are then exact
     resources: dict[str, str] = field(default_factory=dict)
     fmi: tuple[int, ...] = (2, 3)
+    capabilities: dict[int, dict[str, str]] = field(default_factory=dict)  # CoSimulation flags
 
 
 _FEED = [
@@ -189,6 +192,42 @@ MODELS = {
                 Var("ticks", "Int32", "output", "discrete", "exact", 0, depends=(), clocks="tick"),
             ),
             fmi=(3,),
+        ),
+        Model(
+            "stepper",
+            "x = its own time; refuses long steps, pending FMI 2 steps, early FMI 3 returns",
+            (
+                Var("x", "Float64", "output", "continuous", "exact", 0.0, depends=()),
+                Var("pieces", "Int32", "output", "discrete", "exact", 0, depends=()),
+                Var("h_max", "Float64", "parameter", "fixed", "exact", 1.0),
+                Var("pending_polls", "Int32", "parameter", "fixed", "exact", 0),
+                Var("early_every", "Float64", "parameter", "fixed", "exact", 0.0),
+                Var("ignore_allowed", "Boolean", "parameter", "fixed", "exact", False),
+            ),
+            capabilities={
+                2: {"canRunAsynchronuously": "true"},
+                3: {"mightReturnEarlyFromDoStep": "true"},
+            },
+        ),
+        Model(
+            "texts",
+            "String and Binary ports: text in and out, a text state",
+            (
+                Var("str_in", "String", "input", "discrete", None, "a"),
+                Var("str_par", "String", "parameter", "fixed", "exact", "-b"),
+                Var("str_out", "String", "output", "discrete", "calculated", depends=("str_in",)),
+                Var("label", "String", "output", "discrete", "exact", "step 0", depends=()),
+                Var("bin_in", "Binary", "input", "discrete", None, b"\x01\x02", fmi=(3,)),
+                Var(
+                    "bin_out",
+                    "Binary",
+                    "output",
+                    "discrete",
+                    "calculated",
+                    depends=("bin_in",),
+                    fmi=(3,),
+                ),
+            ),  # fmt: skip
         ),
     )
 }

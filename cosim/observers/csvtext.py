@@ -1,7 +1,10 @@
 """The text of CSV rows from typed column blocks, byte for byte what Python's repr() writes.
 
 A recorded row is `time,<values>`: time as exact decimal seconds of integer nanoseconds, a
-float as its shortest round-trip repr, an integer as its decimal digits, a bool as 0 or 1.
+float as its shortest round-trip repr, an integer as its decimal digits, a bool as 0 or 1, a
+text (FMI String) in double quotes with `"` doubled (RFC 4180) and backslash, CR and LF
+escaped as `\\`, `\r`, `\n` (so a row stays one line: a cut file still ends between rows),
+bytes (FMI Binary) as `0x` and their hexadecimal digits. Rows are UTF-8.
 Python's float repr costs about a microsecond a value, the largest part of a 1 kHz run with
 forty recorded columns, so a block of rows is formatted by a small C kernel (csvfmt.c, built
 with the system C compiler on first use and kept in a cache folder). The kernel proves every
@@ -23,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.recording import quote_text
 from cosim.time import NS_PER_S
 
 SLOT = 32  # bytes per formatted value (the longest repr of a float64 is 24)
@@ -32,6 +36,8 @@ SOURCE = Path(__file__).with_name("csvfmt.c")
 
 def kind_of(dtype: str) -> str:
     """The column kind of a port dtype ('float64' -> 'float'); ValueError for other types."""
+    if dtype in ("str", "bytes"):
+        return "text" if dtype == "str" else "bytes"
     d = np.dtype(dtype)
     if d.kind == "b":
         return "bool"
@@ -41,7 +47,7 @@ def kind_of(dtype: str) -> str:
         return "int"
     if d.kind == "u":
         return "uint"
-    raise ValueError(f"dtype {dtype!r} cannot be recorded (numbers and bools only)")
+    raise ValueError(f"dtype {dtype!r} cannot be recorded (numbers, bools, text, bytes only)")
 
 
 # the element type each kind is buffered in (exact for every port dtype of that kind)
@@ -51,7 +57,10 @@ STORAGE = {
     "uint": np.uint64,
     "bool": np.bool_,
     "time": np.int64,
+    "text": np.object_,
+    "bytes": np.object_,
 }
+TEXT_KINDS = ("text", "bytes")  # formatted by Python alone
 
 
 def format_time(t_ns: int) -> str:
@@ -70,6 +79,10 @@ def _python_texts(kind: str, column: np.ndarray) -> list[str]:
         return ["1" if v else "0" for v in values]
     if kind == "time":
         return list(map(format_time, values))
+    if kind == "text":
+        return [quote_text(str(v)) for v in values]
+    if kind == "bytes":
+        return ["0x" + bytes(v).hex() for v in values]
     return list(map(int.__repr__, values))
 
 
@@ -84,7 +97,7 @@ def format_rows_python(columns: Sequence[Column]) -> bytes:
             texts.append(_python_texts(kind, block[:, k]))
     if not texts or not texts[0]:
         return b""
-    return ("\n".join(map(",".join, zip(*texts, strict=True))) + "\n").encode("ascii")
+    return ("\n".join(map(",".join, zip(*texts, strict=True))) + "\n").encode("utf-8")
 
 
 class RowFormatter:
@@ -101,7 +114,7 @@ class RowFormatter:
 
     def format(self, columns: Sequence[Column], n: int) -> bytes:
         """The lines of the first n rows of the blocks."""
-        if self.lib is None or n == 0:
+        if self.lib is None or n == 0 or any(k in TEXT_KINDS for k, _ in columns):
             return format_rows_python([(k, b[:n]) for k, b in columns])
         lib, slots, lens = self.lib, self._slots, self._lens
         col = 0

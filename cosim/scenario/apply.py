@@ -199,25 +199,35 @@ def _connect(system: SystemStructure, item, where: str, problems: Problems) -> N
         system.connections.append(conn)
 
 
-def _recordable(system: SystemStructure, ref: tuple[str, str]) -> bool:
-    """Numbers and bools are recorded; text and bytes ports (FMI String, Binary) are not."""
-    dtype = system.units[ref[0]].description.output(ref[1]).dtype
-    return np.dtype(dtype).kind in "biuf" if dtype not in ("str", "bytes") else False
+def _dtype(system: SystemStructure, ref: tuple[str, str]) -> str:
+    return system.units[ref[0]].description.output(ref[1]).dtype
+
+
+def _text(system: SystemStructure, ref: tuple[str, str]) -> bool:
+    """A text or bytes port (FMI String, Binary): the CSV records it, .npy and analyses not."""
+    return _dtype(system, ref) in ("str", "bytes")
 
 
 def _record_signals(s: Scenario, system: SystemStructure, problems: Problems) -> list:
+    npy = s.record.format == "npy"
     if s.record.signals is None:
-        every = [(u, p.name) for u, e in system.units.items() for p in e.description.outputs]
-        chosen = [ref for ref in every if _recordable(system, ref)]
+        chosen = [(u, p.name) for u, e in system.units.items() for p in e.description.outputs]
+        texts = [f"{u}.{p}" for u, p in chosen if _text(system, (u, p))]
+        if npy and texts:
+            problems.add(
+                "record.format",
+                f"npy cannot hold text or bytes ports ({', '.join(texts)}: FMI String/Binary); "
+                "record them as csv, or list the signals to record in record.signals",
+            )
     else:
         chosen = []
         for i, text in enumerate(s.record.signals):
             ref = _signal(system, text, f"record.signals[{i}]", problems)
-            if ref and not _recordable(system, ref):
-                dtype = system.units[ref[0]].description.output(ref[1]).dtype
+            if ref and npy and _text(system, ref):
                 problems.add(
                     f"record.signals[{i}]",
-                    f"{text} carries {dtype} values; the recorder writes numbers and bools only",
+                    f"{text} carries {_dtype(system, ref)} values (FMI String/Binary); "
+                    "record.format npy holds numbers and bools only: use csv",
                 )
             elif ref and ref not in chosen:
                 chosen.append(ref)
@@ -230,7 +240,13 @@ def _record_signals(s: Scenario, system: SystemStructure, problems: Problems) ->
                 _signal(system, text, f"{section}.{name}.{key}", problems)
                 for key, text in spec.references()
             ]
-            needed += [r for r in refs if r]
+            for (key, text), ref in zip(spec.references(), refs, strict=True):
+                if ref and _text(system, ref):
+                    problems.add(
+                        f"{section}.{name}.{key}",
+                        f"{text} carries {_dtype(system, ref)} values; {section} need numbers",
+                    )
+            needed += [r for r in refs if r and not _text(system, r)]
             if all(refs):  # its settings, by the check the analysis runs
                 for key, message in check_spec(spec, sizes):
                     problems.add(f"{section}.{name}.{key}", message)

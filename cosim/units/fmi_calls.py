@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import time
 from collections import deque
 from ctypes import (
     CFUNCTYPE,
@@ -49,7 +50,7 @@ from cosim.errors import CosimError
 LOGGER = "cosim.fmu"  # parent of every FMU instance's logger (`cosim.fmu.<instance>`)
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _LEVEL = (logging.INFO, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL)
-DISCARD, ERROR = 2, 3
+DISCARD, ERROR, PENDING = 2, 3, 5
 _LIBC = ctypes.CDLL(None)
 _LIBC.calloc.restype = c_void_p
 _LIBC.calloc.argtypes = [c_size_t, c_size_t]
@@ -100,10 +101,23 @@ class FmiCallError(CosimError):
 
 @dataclass(frozen=True)
 class StepResult:
-    """What doStep said beyond OK: the FMU asks to end the simulation at `last_time` (s)."""
+    """What doStep said beyond "done": the FMU asks to end the simulation (`terminate`), or
+    (FMI 3) it returned early (`early`) and/or needs event handling (`event`); `last_time`
+    (s) is where it stands (fmi2LastSuccessfulTime, FMI 3 lastSuccessfulTime)."""
 
     terminate: bool = False
     last_time: float = 0.0
+    early: bool = False
+    event: bool = False
+
+
+@dataclass(frozen=True)
+class DiscreteUpdate:
+    """fmi3UpdateDiscreteStates' answer: update again, end the run, the next time event."""
+
+    again: bool
+    terminate: bool
+    next_time: float | None
 
 
 class LibraryLoadError(CosimError):
@@ -142,6 +156,8 @@ _SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
     "fmi2Terminate": (c_int, [_P]),
     "fmi2Reset": (c_int, [_P]),
     "fmi2DoStep": (c_int, [_P, c_double, c_double, c_int]),
+    "fmi2GetStatus": (c_int, [_P, c_int, POINTER(c_int)]),
+    "fmi2GetStringStatus": (c_int, [_P, c_int, POINTER(c_char_p)]),
     "fmi2GetBooleanStatus": (c_int, [_P, c_int, POINTER(c_int)]),
     "fmi2GetRealStatus": (c_int, [_P, c_int, POINTER(c_double)]),
     "fmi2SetString": (c_int, [_P, _VR2, c_size_t, POINTER(c_char_p)]),
@@ -191,6 +207,11 @@ _SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
     "fmi3SetString": (c_int, [_P, _VR3, c_size_t, POINTER(c_char_p), c_size_t]),
     "fmi3GetString": (c_int, [_P, _VR3, c_size_t, POINTER(c_char_p), c_size_t]),
     "fmi3SetBinary": (c_int, [_P, _VR3, c_size_t, POINTER(c_size_t), POINTER(c_void_p), c_size_t]),
+    "fmi3GetBinary": (c_int, [_P, _VR3, c_size_t, POINTER(c_size_t), POINTER(c_void_p), c_size_t]),
+    "fmi3EnterEventMode": (c_int, [_P]),
+    "fmi3EnterStepMode": (c_int, [_P]),
+    "fmi3SetClock": (c_int, [_P, _VR3, c_size_t, POINTER(c_bool)]),
+    "fmi3UpdateDiscreteStates": (c_int, [_P, *[POINTER(c_bool)] * 5, POINTER(c_double)]),
     "fmi3GetFMUState": (c_int, [_P, POINTER(c_void_p)]),
     "fmi3SetFMUState": (c_int, [_P, c_void_p]),
     "fmi3FreeFMUState": (c_int, [_P, POINTER(c_void_p)]),
@@ -230,6 +251,7 @@ class FmiApi:
         self.log: deque[str] = deque(maxlen=50)
         self.logger = logging.getLogger(f"{LOGGER}.{instance_name}")
         self.time = 0.0  # the communication point of the call under way, for log records
+        self.pending_polls = 0  # FMI 2: status polls that answered fmi2Pending, in all
 
     def function(self, name: str) -> Any:
         """The C function `name` with its declared signature (bound once)."""
@@ -279,7 +301,14 @@ class FmiApi:
     def set_strings(self, vrs: list[int], values: list[str]) -> None:
         raise NotImplementedError
 
+    def get_strings(self, vrs: list[int], n: int) -> list[str]:
+        """n String values (UTF-8, FMI 2.0 2.1.6 / FMI 3.0 2.2.6.1) of the variables vrs."""
+        raise NotImplementedError
+
     def set_binaries(self, vrs: list[int], values: list[bytes]) -> None:
+        raise NotImplementedError(f"FMI {self.version} has no Binary variables")
+
+    def get_binaries(self, vrs: list[int], n: int) -> list[bytes]:
         raise NotImplementedError(f"FMI {self.version} has no Binary variables")
 
     # --- the calls FmuUnit uses (same names for FMI 2 and 3) ---
@@ -386,22 +415,55 @@ class Fmi2Api(FmiApi):
             "fmi2SetString", (c_uint * n)(*vrs), n, (c_char_p * n)(*(s.encode() for s in values))
         )
 
+    def get_strings(self, vrs: list[int], n: int) -> list[str]:
+        out = (c_char_p * n)()
+        self.call("fmi2GetString", (c_uint * n)(*vrs), n, out)
+        return [(x or b"").decode("utf-8", "replace") for x in out]
+
     def do_step(self, t: float, h: float) -> StepResult | None:
-        """None when the step completed; a StepResult when the FMU asks to end (fmi2Discard
-        with fmi2Terminated true, FMI 2.0 4.2.3); any other Discard stays an error."""
+        """None when the step completed; a StepResult when the FMU asks to end (FMI 2.0
+        4.2.3: fmi2Discard, then fmi2GetBooleanStatus(fmi2Terminated) true; where it stopped
+        from fmi2GetRealStatus(fmi2LastSuccessfulTime)). fmi2Pending (an FMU that runs
+        asynchronously, canRunAsynchronuously; we pass no stepFinished callback) is waited
+        for by polling fmi2GetStatus(fmi2DoStepStatus), as 4.2.3 prescribes for that case.
+        A Discard that is not a stop request is an error: this importer does not retry a
+        step with a smaller size (FMI 2.0 2.1.3 allows treating it as fmi2Error)."""
         status = self.function("fmi2DoStep")(self.c, t, h, 1)
         if status <= 1:
             return None
+        if status == PENDING:
+            status = self._wait_for_step()
+            if status <= 1:
+                return None
         if status == DISCARD:
             flag, last = c_int(), c_double()
+            self.call("fmi2GetRealStatus", 2, byref(last))  # fmi2LastSuccessfulTime
             if self.function("fmi2GetBooleanStatus")(self.c, 3, byref(flag)) <= 1 and flag.value:
-                self.call("fmi2GetRealStatus", 2, byref(last))  # fmi2LastSuccessfulTime
                 return StepResult(True, last.value)
+            self.log.append(
+                f"the FMU discarded the step {t:g} s + {h:g} s without asking to end "
+                f"(fmi2Terminated false, last successful time {last.value:g} s); this importer "
+                "does not retry with a smaller step"
+            )
         raise self.error("fmi2DoStep", status)
+
+    def _wait_for_step(self) -> int:
+        """The final status of an asynchronous doStep (fmi2GetStatus(fmi2DoStepStatus))."""
+        value, pause = c_int(PENDING), 0.0
+        get_status = self.function("fmi2GetStatus")
+        while True:
+            status = get_status(self.c, 0, byref(value))  # 0 = fmi2DoStepStatus
+            if status > 1:
+                raise self.error("fmi2GetStatus", status)
+            if value.value != PENDING:
+                return value.value
+            self.pending_polls += 1
+            time.sleep(pause)
+            pause = min(1e-3, pause * 2 or 1e-6)
 
 
 class Fmi3Api(FmiApi):
-    """FMI 3.0 co-simulation (no event mode, no early return)."""
+    """FMI 3.0 co-simulation; event mode and early return when the unit asks for them."""
 
     version = 3
     prefix = "fmi3"
@@ -416,12 +478,17 @@ class Fmi3Api(FmiApi):
         self._refs = (
             byref(self._event), byref(self._terminate), byref(self._early), byref(self._last)
         )  # fmt: skip
+        self.event_mode = False  # eventModeUsed at instantiation
+        self.early_return = False  # earlyReturnAllowed at instantiation
+        self._flags = [c_bool() for _ in range(5)]
+        self._next = c_double()
 
     def instantiate(self, name: str, token: str, unzip_dir: Path, logging_on: bool) -> None:
         resources = (str(Path(unzip_dir) / "resources") + "/").encode()
         self.c = self.function("fmi3InstantiateCoSimulation")(
-            name.encode(), token.encode(), resources, False, bool(logging_on), False, False,
-            None, 0, None, ctypes.cast(self._logger, c_void_p), None,
+            name.encode(), token.encode(), resources, False, bool(logging_on),
+            self.event_mode, self.early_return, None, 0, None,
+            ctypes.cast(self._logger, c_void_p), None,
         )  # fmt: skip
         if not self.c:
             raise self.error("fmi3InstantiateCoSimulation", ERROR)
@@ -440,6 +507,11 @@ class Fmi3Api(FmiApi):
         texts = (c_char_p * n)(*(s.encode() for s in values))
         self.call("fmi3SetString", (c_uint32 * len(vrs))(*vrs), len(vrs), texts, n)
 
+    def get_strings(self, vrs: list[int], n: int) -> list[str]:
+        out = (c_char_p * n)()
+        self.call("fmi3GetString", (c_uint32 * len(vrs))(*vrs), len(vrs), out, n)
+        return [(x or b"").decode("utf-8", "replace") for x in out]
+
     def set_binaries(self, vrs: list[int], values: list[bytes]) -> None:
         n = len(values)
         buffers = [ctypes.create_string_buffer(bytes(v), max(1, len(v))) for v in values]
@@ -447,11 +519,57 @@ class Fmi3Api(FmiApi):
         data = (c_void_p * n)(*(ctypes.cast(b, c_void_p).value for b in buffers))
         self.call("fmi3SetBinary", (c_uint32 * len(vrs))(*vrs), len(vrs), sizes, data, n)
 
+    def get_binaries(self, vrs: list[int], n: int) -> list[bytes]:
+        sizes, data = (c_size_t * n)(), (c_void_p * n)()
+        self.call("fmi3GetBinary", (c_uint32 * len(vrs))(*vrs), len(vrs), sizes, data, n)
+        return [ctypes.string_at(p, k) if k else b"" for p, k in zip(data, sizes, strict=True)]
+
     def do_step(self, t: float, h: float) -> StepResult | None:
-        """None when the step completed; a StepResult when the FMU sets terminateSimulation
-        (FMI 3.0 4.2.4: the importer ends the simulation at lastSuccessfulTime)."""
+        """None when the step completed; else a StepResult (FMI 3.0 4.2.4): terminateSimulation
+        (the importer ends the run at lastSuccessfulTime), earlyReturn (only if allowed: the FMU
+        stands at lastSuccessfulTime < t + h), eventHandlingNeeded (event mode). fmi3Discard
+        with terminateSimulation is a stop request; without it an error (no smaller retry)."""
         ev, term, early, last = self._refs
-        self.call("fmi3DoStep", t, h, False, ev, term, early, last)
-        if self._terminate.value:
-            return StepResult(True, self._last.value)
+        status = self.function("fmi3DoStep")(self.c, t, h, False, ev, term, early, last)
+        if status > 1:
+            if status == DISCARD and self._terminate.value:
+                return StepResult(True, self._last.value)
+            if status == DISCARD:
+                self.log.append(
+                    f"the FMU discarded the step {t:g} s + {h:g} s without asking to end "
+                    f"(terminateSimulation false); this importer does not retry with a smaller "
+                    "step"
+                )
+            raise self.error("fmi3DoStep", status)
+        if self._terminate.value or self._early.value or self._event.value:
+            if self._early.value and not self.early_return:
+                self.log.append(
+                    f"the FMU returned early (at {self._last.value:g} s) although early return "
+                    "was not allowed (earlyReturnAllowed = false)"
+                )
+                raise self.error("fmi3DoStep", ERROR)
+            return StepResult(
+                self._terminate.value, self._last.value, self._early.value, self._event.value
+            )
         return None
+
+    # --- event mode (FMI 3.0 4.3: co-simulation with event mode) ---
+    def enter_event_mode(self) -> None:
+        self.call("fmi3EnterEventMode")
+
+    def enter_step_mode(self) -> None:
+        self.call("fmi3EnterStepMode")
+
+    def set_clocks(self, vrs: list[int]) -> None:
+        """Activate these clocks (fmi3SetClock in event mode)."""
+        n = len(vrs)
+        self.call("fmi3SetClock", (c_uint32 * n)(*vrs), n, (c_bool * n)(*([True] * n)))
+
+    def update_discrete_states(self) -> DiscreteUpdate:
+        again, term, nominals, values, defined = self._flags
+        self.call(
+            "fmi3UpdateDiscreteStates",
+            byref(again), byref(term), byref(nominals), byref(values), byref(defined),
+            byref(self._next),
+        )  # fmt: skip
+        return DiscreteUpdate(again.value, term.value, self._next.value if defined.value else None)

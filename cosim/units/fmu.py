@@ -27,11 +27,6 @@ states from save_state() stay valid until end().
 
 from __future__ import annotations
 
-import atexit
-import os
-import re
-import shutil
-import tempfile
 from collections.abc import Mapping
 from ctypes import c_uint, c_void_p
 from dataclasses import dataclass
@@ -43,7 +38,7 @@ import numpy as np
 from cosim.errors import PortError
 from cosim.time import to_s
 from cosim.unit import StopRequested, Unit, UnitDescription
-from cosim.units import fmu_archive
+from cosim.units import fmu_archive, tempdirs
 from cosim.units.fmi_calls import (
     Fmi2Api,
     Fmi3Api,
@@ -53,7 +48,8 @@ from cosim.units.fmi_calls import (
     StepResult,
 )
 from cosim.units.fmu_archive import FmuFileError
-from cosim.units.fmu_variables import PortMap, map_ports, settable
+from cosim.units.fmu_clocks import Clock, clocks_of
+from cosim.units.fmu_variables import TEXT_TYPES, PortMap, map_ports, settable
 
 __all__ = ["FmuUnit", "FmuState", "FmiCallError", "FmuFileError"]
 
@@ -123,10 +119,15 @@ class FmuUnit(Unit):
         self.fmi_version = int(md.fmiVersion[0])
         fmu_archive.check_model(self.path, md)
         fmu_archive.check_binary(self.path, md.coSimulation.modelIdentifier, self.fmi_version)
-        _refuse_clocks(self.path, md)
+        cs = md.coSimulation
+        # event mode for time-based clocks (cosim.units.fmu_clocks); an FMU without event
+        # mode handles its clocks itself. Early return when the FMU says it might (FMI 3.0 4.2.4)
+        self.clocks: list[Clock] = clocks_of(self.path, md) if cs.hasEventMode else []
+        self.event_mode = bool(self.clocks)
+        self.early_return = self.fmi_version == 3 and bool(cs.mightReturnEarlyFromDoStep)
+        self._plain = not (self.event_mode or self.early_return)  # one doStep per step
         self.feedthrough = feedthrough
         self.logging_on = logging_on
-        cs = md.coSimulation
         # fmpy reports both FMI 2 and FMI 3 capability flags under the FMI 2 attribute names
         self.supports_state = bool(cs.canGetAndSetFMUstate)
         self.supports_serialize = bool(cs.canSerializeFMUstate)
@@ -136,12 +137,20 @@ class FmuUnit(Unit):
         self._par, self._unsettable = settable(md, v)
         api_cls = Fmi2Api if v == 2 else Fmi3Api
         self._api_cls: type[FmiApi] = api_cls
-        self._inputs = _Block(self._in, api_cls)
+        self._inputs = _Block(_numeric(self._in), api_cls)
         direct = [m for m in self._out if feedthrough is None and m.feedthrough]
-        self._direct = _Block(direct, api_cls)  # got before doStep (module docstring)
-        self._after = _Block([m for m in self._out if m not in direct], api_cls)
+        after = [m for m in self._out if m not in direct]
+        self._direct = _Block(_numeric(direct), api_cls)  # got before doStep (module docstring)
+        self._after = _Block(_numeric(after), api_cls)
         where = {**self._direct.where, **self._after.where}
-        self._reads = [(m.port.name, *where[m.port.name]) for m in self._out]
+        self._reads = [(m.port.name, *where[m.port.name]) for m in _numeric(self._out)]
+        # String / Binary ports: moved one call per port, outside the typed blocks
+        self._text_in = {m.port.name: m for m in self._in if m.fmi_type in TEXT_TYPES}
+        self._text_direct = [m for m in direct if m.fmi_type in TEXT_TYPES]
+        self._text_after = [m for m in after if m.fmi_type in TEXT_TYPES]
+        self._texts = bool(self._text_direct or self._text_after)
+        self._text_pending: dict[str, np.ndarray] = {}
+        self._text_values: dict[str, np.ndarray] = {}
         self._direct_fresh = False  # the direct ports hold the values read before the step
         self._maps = {m.port.name: m for m in (*self._in, *self._par)}
         self.start_values = self._checked(dict(start_values or {}))
@@ -153,6 +162,8 @@ class FmuUnit(Unit):
         self._stop_at: int | None = None  # the FMU asked to end the run at this time (ns)
         self._stop_reason = ""
         self._setup_args: tuple[dict[str, np.ndarray], float] = ({}, 0.0)
+        self._start_ns = 0
+        self._fixed_step = not cs.canHandleVariableCommunicationStepSize
 
     def describe(self) -> UnitDescription:
         state = tuple(m.port.name for m in self._out if not m.feedthrough)
@@ -175,6 +186,7 @@ class FmuUnit(Unit):
                 "guid": self.md.guid,
                 "model_name": self.md.modelName,
                 "output_timing": "override" if self.feedthrough is not None else "ModelStructure",
+                "clocks": [c.name for c in self.clocks],
             },
         )
 
@@ -202,6 +214,7 @@ class FmuUnit(Unit):
     def setup(self, parameters: Mapping[str, np.ndarray], start_ns: int) -> None:
         values = self._checked({**self.start_values, **parameters})
         self._setup_args = (values, to_s(start_ns))
+        self._start_ns = start_ns
         try:
             self._unzip = extraction_folder(self.name)
             fmu_archive.extract(self.path, self._unzip)
@@ -211,6 +224,8 @@ class FmuUnit(Unit):
                 self._api = api = self._api_cls(lib, self.name)
             except LibraryLoadError as e:
                 raise FmuFileError(self.path, f"cannot load its binary: {str(e)[-200:]}") from None
+            if isinstance(api, Fmi3Api):
+                api.event_mode, api.early_return = self.event_mode, self.early_return
             api.instantiate(self.name, self.md.guid, self._unzip, self.logging_on)
             self._initialize()
         except BaseException:
@@ -230,10 +245,8 @@ class FmuUnit(Unit):
         values, start_s = self._setup_args
         for name, value in values.items():
             m = self._maps[name]
-            if m.fmi_type == "String":
-                api.set_strings(list(m.vrs), [str(x) for x in value])
-            elif m.fmi_type == "Binary":
-                api.set_binaries(list(m.vrs), [bytes(x) for x in value])
+            if m.fmi_type in TEXT_TYPES:
+                self._set_text(m, value)
             else:
                 arr = api.array(m.fmi_type, m.port.size)
                 np.ctypeslib.as_array(arr)[:] = value
@@ -244,26 +257,51 @@ class FmuUnit(Unit):
         self._stop_at = None
         self._direct_fresh = False
 
+    def _set_text(self, m: PortMap, value: Any) -> None:
+        if m.fmi_type == "String":
+            self._fmi.set_strings(list(m.vrs), [str(x) for x in value])
+        else:
+            self._fmi.set_binaries(list(m.vrs), [bytes(x) for x in value])
+
+    def _read_texts(self, maps: list[PortMap]) -> None:
+        api = self._fmi
+        for m in maps:
+            get = api.get_strings if m.fmi_type == "String" else api.get_binaries
+            value = np.empty(m.port.size, dtype=object)
+            value[:] = get(list(m.vrs), m.port.size)
+            self._text_values[m.port.name] = value
+
     def _refresh_inputs(self) -> None:
         self._inputs.get(self._fmi)
+        self._text_pending.clear()
         self._dirty = False
 
     def set_inputs(self, values: Mapping[str, np.ndarray]) -> None:
         where = self._inputs.where
         for name, value in values.items():
-            view, s, _ = where[name]
+            w = where.get(name)
+            if w is None:  # a String / Binary input
+                self._text_pending[name] = value
+                continue
+            view, s, _ = w
             view[s] = value
         self._dirty = True
         self._direct_fresh = False
 
     def _flush(self) -> None:
         self._inputs.set(self._fmi)
+        if self._text_pending:
+            for name, value in self._text_pending.items():
+                self._set_text(self._text_in[name], value)
+            self._text_pending.clear()
         self._dirty = False
 
     def start(self) -> None:
         if self._dirty:
             self._flush()
         self._fmi.exit_initialization()
+        if self.event_mode:  # exitInitializationMode left the FMU in event mode (FMI 3.0 4.3)
+            self._handle_event(self._start_ns, self._ticking(self._start_ns), initial=True)
         self._started = True
         self._direct_fresh = False
 
@@ -275,11 +313,74 @@ class FmuUnit(Unit):
         if self._direct.groups:  # y(t) from the inputs of t, before the step
             self._direct.get(self._fmi)
             self._direct_fresh = True
+        if self._text_direct:
+            self._read_texts(self._text_direct)
+            self._direct_fresh = True
+        if not self._plain:
+            self._step_with_events(t_ns, dt_ns)
+            return
         api = self._fmi
         api.time = t = t_ns / 1e9
         result = api.do_step(t, dt_ns / 1e9)
         if result is not None:
             self._request_stop(result, t_ns, dt_ns)
+
+    def _step_with_events(self, t_ns: int, dt_ns: int) -> None:
+        """One communication step t -> t + dt as several doSteps where needed: up to each clock
+        tick inside it (then event mode at the tick), and on from where an FMU that returned
+        early stands (FMI 3.0 4.2.4: lastSuccessfulTime), handling the event it signals."""
+        api, end, now = self._fmi, t_ns + dt_ns, t_ns
+        while now < end:
+            target = min([end] + [c.next_after(self._start_ns, now) for c in self.clocks])
+            if target < end and self._fixed_step:
+                raise RuntimeError(
+                    f"a clock ticks at {target / 1e9:g} s inside the step {t_ns / 1e9:g} s + "
+                    f"{dt_ns / 1e9:g} s and FMU {self.path.name} cannot shorten its steps: "
+                    "choose a period that divides the clock interval"
+                )
+            api.time = now / 1e9
+            result = api.do_step(now / 1e9, (target - now) / 1e9)
+            reached, event = target, False
+            if result is not None:
+                if result.terminate:
+                    self._request_stop(result, t_ns, dt_ns)
+                    return
+                if result.early:
+                    reached = min(max(round(result.last_time * 1e9), now), target)
+                    if reached == now and not result.event:
+                        raise RuntimeError(
+                            f"FMU {self.path.name} returned early at {now / 1e9:g} s without "
+                            "advancing and without an event to handle"
+                        )
+                event = result.event
+            ticking = self._ticking(reached) if reached == target else []
+            if self.event_mode and (ticking or event):
+                self._handle_event(reached, ticking)
+            now = reached
+
+    def _ticking(self, t_ns: int) -> list[int]:
+        return [c.vr for c in self.clocks if c.ticks_at(self._start_ns, t_ns)]
+
+    def _handle_event(self, t_ns: int, clocks: list[int], initial: bool = False) -> None:
+        """Event mode at t (FMI 3.0 4.3.2): activate the clocks that tick, update the
+        discrete states until the FMU needs no more, back to step mode. A terminate request
+        there ends the run at t."""
+        api = self._fmi
+        assert isinstance(api, Fmi3Api)  # event mode is FMI 3 only
+        if not initial:
+            api.enter_event_mode()
+        if clocks:
+            api.set_clocks(clocks)
+        while True:
+            update = api.update_discrete_states()
+            if update.terminate:
+                self._stop_reason = (
+                    f"FMU {self.path.name} requested to terminate at {t_ns / 1e9:g} s (event mode)"
+                )
+                raise StopRequested(self._stop_reason, at_ns=t_ns)
+            if not update.again:
+                break
+        api.enter_step_mode()
 
     def _request_stop(self, result: StepResult, t_ns: int, dt_ns: int) -> None:
         """The FMU asks to end the simulation (FMI 2.0 4.2.3 fmi2Terminated, FMI 3.0 4.2.4
@@ -303,7 +404,13 @@ class FmuUnit(Unit):
         if not self._direct_fresh:  # at start, after a restore: read them now
             self._direct.get(self._fmi)
         self._after.get(self._fmi)
-        return {name: np.array(view[s], dtype=dt) for name, view, s, dt in self._reads}
+        out = {name: np.array(view[s], dtype=dt) for name, view, s, dt in self._reads}
+        if self._texts:
+            if not self._direct_fresh:
+                self._read_texts(self._text_direct)
+            self._read_texts(self._text_after)
+            out.update((k, v.copy()) for k, v in self._text_values.items())
+        return out
 
     def reset(self) -> None:
         """Back to the state right after start() (or after setup() if not started)."""
@@ -358,68 +465,19 @@ class FmuUnit(Unit):
             raise NotImplementedError(f"FMU {self.path.name} cannot get and set its state")
 
 
-def _refuse_clocks(path: Path, md: Any) -> None:
-    """Clocked co-simulation needs event mode, which this importer does not use (FMI 3.0 5.2)."""
-    clocks = [v for v in md.modelVariables if v.type == "Clock"]
-    if clocks:
-        c = clocks[0]
-        kind = c.intervalVariability or "triggered"
-        raise FmuFileError(
-            path,
-            f"clock {c.name!r} ({c.causality}, intervalVariability={kind}"
-            + (f", interval {c.intervalDecimal} s" if c.intervalDecimal else "")
-            + f"), {len(clocks)} clock(s) in all: clocked co-simulation (event mode) is not "
-            "supported; only FMUs without clocks can be imported",
-        )
+def _numeric(maps: list[PortMap]) -> list[PortMap]:
+    return [m for m in maps if m.fmi_type not in TEXT_TYPES]
 
 
 # --- extraction folders: removed by end(), at interpreter exit, or by the next process ---
 _PREFIX = "afp-fmu-"
-_live: set[Path] = set()
+_remove_all = tempdirs.remove_all
+remove_extraction = tempdirs.remove
 
 
 def extraction_folder(unit: str) -> Path:
-    """A fresh folder `afp-fmu-<pid>-<unit>-*` in TMPDIR, removed at exit if still there.
-
-    Folders left by a process that no longer exists (killed by SIGKILL) are removed first."""
-    _sweep_stale()
-    safe = re.sub(r"[^A-Za-z0-9_]", "_", unit)[:40]
-    folder = Path(tempfile.mkdtemp(prefix=f"{_PREFIX}{os.getpid()}-{safe}-"))
-    _live.add(folder)
-    return folder
-
-
-def remove_extraction(folder: Path) -> None:
-    shutil.rmtree(folder, ignore_errors=True)
-    _live.discard(folder)
-
-
-@atexit.register
-def _remove_all() -> None:
-    for folder in list(_live):
-        remove_extraction(folder)
-
-
-def _sweep_stale() -> None:
-    root = Path(tempfile.gettempdir())
-    try:
-        entries = list(root.glob(f"{_PREFIX}*"))
-    except OSError:
-        return
-    for folder in entries:
-        pid = folder.name[len(_PREFIX) :].split("-", 1)[0]
-        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
-            shutil.rmtree(folder, ignore_errors=True)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:
-        return True  # exists, owned by someone else
-    return True
+    """A fresh folder `afp-fmu-<pid>-<unit>-*` in TMPDIR (cosim.units.tempdirs)."""
+    return tempdirs.owned_folder(_PREFIX, unit)
 
 
 def _quietly(fn, *args) -> None:

@@ -1,8 +1,9 @@
 """An FMU's variables as ports: types, vector grouping, output timing and what may be set.
 
-- Every FMI 2 type (Real, Integer, Enumeration, Boolean) and FMI 3 type (Float32/64,
-  Int8 .. UInt64, Enumeration, Boolean) is a port with its own NumPy dtype (cosim.unit.Port);
-  String (and FMI 3 Binary) variables are parameters only: the master's signals are numeric.
+- Every FMI 2 type (Real, Integer, Enumeration, Boolean, String) and FMI 3 type (Float32/64,
+  Int8 .. UInt64, Enumeration, Boolean, String, Binary) is a port with its own dtype
+  (cosim.unit.Port): String ports carry Python str ("str"), Binary ports bytes ("bytes"),
+  held in object arrays; they connect only to ports of their own type.
 - Scalars named by the structured convention (`tau[1]` .. `tau[6]`, `W[1,1]` ..) form one
   vector port, row-major; an FMI 3 array variable (its `<Dimension>`s, a structural
   parameter's start for a `valueReference` dimension) is one vector port of all its elements.
@@ -30,7 +31,7 @@ DTYPES = {
     "UInt32": "uint32", "Int64": "int64", "UInt64": "uint64", "Integer": "int32",
     "Boolean": "bool", "String": "str", "Binary": "bytes",
 }  # fmt: skip
-_TEXT_TYPES = ("String", "Binary")
+TEXT_TYPES = ("String", "Binary")  # moved one by one (no ctypes value arrays)
 
 
 @dataclass(frozen=True)
@@ -95,8 +96,6 @@ def map_ports(md: Any, fmi_version: int, causalities: tuple[str, ...]) -> list[P
     groups: dict[str, list[tuple[tuple[int, ...], Any]]] = {}
     for v in md.modelVariables:
         if v.causality not in causalities or v.type not in DTYPES and v.type != "Enumeration":
-            continue
-        if causalities != ("parameter",) and v.type in _TEXT_TYPES:
             continue
         base, idx = (v.name, ()) if getattr(v, "dimensions", None) else split_name(v.name)
         groups.setdefault(base, []).append((idx, v))

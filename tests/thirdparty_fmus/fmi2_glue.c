@@ -20,6 +20,8 @@ typedef struct {
     Phase phase;
     int terminated;
     double last_time;
+    int polls;               /* fmi2GetStatus(fmi2DoStepStatus) polls still answered Pending */
+    fmi2Status step_status;  /* the status of the last doStep, once it is no longer pending */
     int logging;
     char name[128];
     char resources[4096];
@@ -114,6 +116,7 @@ fmi2Status fmi2Terminate(fmi2Component c) { I(c)->phase = PH_TERMINATED; return 
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *i = I(c);
     if (glue_reset(&i->d, &i->env)) return fail(i, "reset failed");
+    i->polls = 0;
     i->phase = PH_INSTANTIATED;
     i->terminated = 0;
     return fmi2OK;
@@ -196,6 +199,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[]) {
     Instance *i = I(c);
+    model_calc(&i->d);
     for (size_t k = 0; k < n; k++) {
         const VarInfo *v = find(vr[k]);
         if (!v || v->type != T_STR) return fail(i, "fmi2GetString: no String with value reference %u", vr[k]);
@@ -215,26 +219,49 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fmi2OK;
 }
 
+/* A step the model refuses (STEP_DISCARD) returns fmi2Discard with fmi2Terminated false and
+ * nothing changed; a model asking to end returns fmi2Discard with fmi2Terminated true. A
+ * model that sets env.pending_polls makes the step asynchronous (canRunAsynchronuously):
+ * fmi2Pending now, the outcome from fmi2GetStatus(fmi2DoStepStatus) after that many polls. */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     (void)noSetPrior;
     Instance *i = I(c);
     if (i->phase != PH_STEP) return fail(i, "fmi2DoStep: not in step mode");
     if (i->terminated) return fail(i, "fmi2DoStep: the model has already terminated");
+    if (i->polls > 0) return fail(i, "fmi2DoStep: the previous step is still pending");
     char err[256];
-    if (glue_step(&i->d, &i->env, t, h, err, sizeof err)) return fail(i, "fmi2DoStep: %s", err);
-    i->last_time = i->d.time;
-    if (i->env.terminate) {
-        i->terminated = 1;
-        return fmi2Discard;
+    int r = glue_step(&i->d, &i->env, t, h, err, sizeof err);
+    if (r == STEP_FAIL) return fail(i, "fmi2DoStep: %s", err);
+    fmi2Status status = fmi2OK;
+    if (r == STEP_DISCARD) {
+        status = fmi2Discard;
+    } else {
+        i->last_time = i->d.time;
+        if (i->env.terminate) {
+            i->terminated = 1;
+            status = fmi2Discard;
+        }
     }
-    return fmi2OK;
+    i->step_status = status;
+    if (r == STEP_OK && i->env.pending_polls > 0) {
+        i->polls = i->env.pending_polls;
+        return fmi2Pending;
+    }
+    return status;
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c) { return fail(I(c), "fmi2CancelStep: no asynchronous steps"); }
+fmi2Status fmi2CancelStep(fmi2Component c) { return fail(I(c), "fmi2CancelStep: not supported"); }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
-    (void)s, (void)value;
-    return fail(I(c), "fmi2GetStatus: not supported");
+    Instance *i = I(c);
+    if (s != fmi2DoStepStatus) return fail(i, "fmi2GetStatus: only fmi2DoStepStatus");
+    if (i->polls > 0) {
+        i->polls--;
+        *value = fmi2Pending;
+    } else {
+        *value = i->step_status;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
@@ -249,14 +276,16 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    if (I(c)->polls > 0) return fail(I(c), "fmi2GetBooleanStatus: the step is still pending");
     if (s != fmi2Terminated) return fail(I(c), "fmi2GetBooleanStatus: only fmi2Terminated");
     *value = I(c)->terminated ? fmi2True : fmi2False;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
-    (void)s, (void)value;
-    return fail(I(c), "fmi2GetStringStatus: not supported");
+    if (s != fmi2PendingStatus) return fail(I(c), "fmi2GetStringStatus: only fmi2PendingStatus");
+    *value = I(c)->polls > 0 ? "computing the step" : "";
+    return fmi2OK;
 }
 
 /* FMU state: a copy of the instance's model data, phase and termination flag */

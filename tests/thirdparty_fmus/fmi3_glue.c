@@ -2,7 +2,10 @@
  *
  * The same instance and variable table as the FMI 2 glue; arrays are got and set as flat
  * row-major element runs; doStep reports a model's request to end with terminateSimulation
- * and lastSuccessfulTime. Event mode is not offered (clocks tick inside doStep). Importers
+ * and lastSuccessfulTime, a refused step with fmi3Discard, an early return (if allowed) with
+ * earlyReturn and lastSuccessfulTime. Event mode is offered to models that define
+ * MODEL_HAS_EVENTS (model_event(m, env) runs in fmi3UpdateDiscreteStates with the clocks
+ * the importer activated by fmi3SetClock); without it their clocks tick inside doStep. Importers
  * bind every FMI 3.0 function at load, so the model exchange, scheduled execution,
  * configuration mode and derivative functions exist and return fmi3Error with a reason.
  */
@@ -19,6 +22,7 @@ typedef struct {
     ModelData d;
     Phase phase;
     int terminated;
+    int event_mode;
     int logging;
     char name[128];
     char resources[4096];
@@ -80,14 +84,19 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          const fmi3ValueReference req[], size_t nreq,
                                          fmi3InstanceEnvironment env, fmi3LogMessageCallback log,
                                          fmi3IntermediateUpdateCallback iu) {
-    (void)visible, (void)earlyReturnAllowed, (void)req, (void)nreq, (void)iu;
+    (void)visible, (void)req, (void)nreq, (void)iu;
     Instance *i = calloc(1, sizeof *i);
     if (!i) return NULL;
     i->envp = env;
     i->logger = log;
     i->logging = loggingOn;
     snprintf(i->name, sizeof i->name, "%s", name ? name : "");
+#ifndef MODEL_HAS_EVENTS
     if (eventModeUsed) { fail(i, "event mode is not supported"); free(i); return NULL; }
+#endif
+    i->event_mode = eventModeUsed;
+    i->env.early_allowed = earlyReturnAllowed;
+    i->env.event_mode = eventModeUsed;
     if (!token || strcmp(token, MODEL_GUID) != 0) {
         fail(i, "instantiationToken mismatch: expected %s, got %s", MODEL_GUID, token ? token : "(null)");
         free(i);
@@ -115,7 +124,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tolDefined, f
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
     Instance *i = I(c);
     if (model_init(&i->d, &i->env)) return fail(i, "initialisation failed");
-    i->phase = PH_STEP;
+    i->phase = i->event_mode ? PH_EVENT : PH_STEP;
     return fmi3OK;
 }
 
@@ -187,6 +196,7 @@ fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n
                          fmi3String values[], size_t nValues) {
     Instance *i = I(c);
     size_t k = 0;
+    model_calc(&i->d);
     for (size_t j = 0; j < nvr; j++) {
         const VarInfo *v = find(vr[j]);
         if (!v || v->type != T_STR) return fail(i, "fmi3GetString: no String with value reference %u", vr[j]);
@@ -213,6 +223,7 @@ fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n
                          size_t sizes[], fmi3Binary values[], size_t nValues) {
     Instance *i = I(c);
     size_t k = 0;
+    model_calc(&i->d);
     for (size_t j = 0; j < nvr; j++) {
         const VarInfo *v = find(vr[j]);
         if (!v || v->type != T_BIN) return fail(i, "fmi3GetBinary: no Binary with value reference %u", vr[j]);
@@ -254,9 +265,52 @@ fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
 }
 
 fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock values[]) {
-    (void)vr, (void)nvr, (void)values;
-    return fail(I(c), "fmi3SetClock: the clocks of this FMU are time-based (set by itself)");
+    Instance *i = I(c);
+    if (i->phase != PH_EVENT) return fail(i, "fmi3SetClock: not in event mode");
+    for (size_t j = 0; j < nvr; j++) {
+        const VarInfo *v = find(vr[j]);
+        if (!v || v->type != T_CLOCK) return fail(i, "fmi3SetClock: no Clock with value reference %u", vr[j]);
+        *(bool *)FIELD(i, v) = values[j];
+    }
+    return fmi3OK;
 }
+
+#ifdef MODEL_HAS_EVENTS
+static void clear_clocks(Instance *i) {
+    for (size_t k = 0; k < N_VARS; k++)
+        if (VARS[k].type == T_CLOCK) *(bool *)FIELD(i, &VARS[k]) = false;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance c) {
+    Instance *i = I(c);
+    if (!i->event_mode || i->phase != PH_STEP) return fail(i, "fmi3EnterEventMode: not allowed here");
+    i->phase = PH_EVENT;
+    return fmi3OK;
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *again, fmi3Boolean *terminate,
+                                    fmi3Boolean *nominals, fmi3Boolean *values,
+                                    fmi3Boolean *next_defined, fmi3Float64 *next) {
+    Instance *i = I(c);
+    if (i->phase != PH_EVENT) return fail(i, "fmi3UpdateDiscreteStates: not in event mode");
+    model_event(&i->d, &i->env);
+    clear_clocks(i);
+    *again = fmi3False;
+    *terminate = fmi3False;
+    *nominals = fmi3False;
+    *values = fmi3False;
+    *next_defined = fmi3False;
+    *next = 0.0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterStepMode(fmi3Instance c) {
+    Instance *i = I(c);
+    if (i->phase != PH_EVENT) return fail(i, "fmi3EnterStepMode: not in event mode");
+    i->phase = PH_STEP;
+    return fmi3OK;
+}
+#endif
 
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noSetPrior,
                       fmi3Boolean *eventNeeded, fmi3Boolean *terminate, fmi3Boolean *early,
@@ -270,8 +324,12 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     if (i->phase != PH_STEP) return fail(i, "fmi3DoStep: not in step mode");
     if (i->terminated) return fail(i, "fmi3DoStep: the model has already terminated");
     char err[256];
-    if (glue_step(&i->d, &i->env, t, h, err, sizeof err)) return fail(i, "fmi3DoStep: %s", err);
+    int r = glue_step(&i->d, &i->env, t, h, err, sizeof err);
+    if (r == STEP_FAIL) return fail(i, "fmi3DoStep: %s", err);
+    if (r == STEP_DISCARD) return fmi3Discard; /* the state is that of t: lastSuccessfulTime = t */
     *last = i->d.time;
+    *early = i->env.early ? fmi3True : fmi3False;
+    *eventNeeded = i->event_mode && i->env.event_needed ? fmi3True : fmi3False;
     if (i->env.terminate) {
         i->terminated = 1;
         *terminate = fmi3True;
@@ -340,14 +398,16 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte bytes[], size_
         return fail(I(inst), "%s is not supported by this FMU", __func__);                          \
     }
 
+#ifndef MODEL_HAS_EVENTS
 NOT_SUPPORTED(fmi3EnterEventMode(fmi3Instance c), c)
-NOT_SUPPORTED(fmi3EnterConfigurationMode(fmi3Instance c), c)
-NOT_SUPPORTED(fmi3ExitConfigurationMode(fmi3Instance c), c)
 NOT_SUPPORTED(fmi3EnterStepMode(fmi3Instance c), c)
-NOT_SUPPORTED(fmi3EnterContinuousTimeMode(fmi3Instance c), c)
-NOT_SUPPORTED(fmi3EvaluateDiscreteStates(fmi3Instance c), c)
 NOT_SUPPORTED(fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *d,
                                        fmi3Boolean *e, fmi3Boolean *f, fmi3Float64 *g), c)
+#endif
+NOT_SUPPORTED(fmi3EnterConfigurationMode(fmi3Instance c), c)
+NOT_SUPPORTED(fmi3ExitConfigurationMode(fmi3Instance c), c)
+NOT_SUPPORTED(fmi3EnterContinuousTimeMode(fmi3Instance c), c)
+NOT_SUPPORTED(fmi3EvaluateDiscreteStates(fmi3Instance c), c)
 NOT_SUPPORTED(fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n), c)
 NOT_SUPPORTED(fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference d, size_t a[],
                                           fmi3ValueReference b[], size_t e[], fmi3DependencyKind k[],

@@ -4,7 +4,7 @@
 #define TFMU_GLUE_H
 #include <stdlib.h>
 
-typedef enum { PH_INSTANTIATED, PH_INIT, PH_STEP, PH_TERMINATED } Phase;
+typedef enum { PH_INSTANTIATED, PH_INIT, PH_STEP, PH_EVENT, PH_TERMINATED } Phase;
 
 static const VarInfo *find(unsigned vr) {
     for (size_t k = 0; k < N_VARS; k++)
@@ -32,19 +32,29 @@ static int glue_reset(ModelData *d, Env *env) {
     return model_instantiate(d, env);
 }
 
-/* one step from t to t + h: 0 on success, else 1 with the reason in err */
+/* one step from t to t + h: STEP_OK, STEP_DISCARD (the model refused the step, nothing
+ * changed; the reason is logged), or STEP_FAIL with the reason in err */
 static int glue_step(ModelData *d, Env *env, double t, double h, char *err, size_t n) {
     if (fabs(t - d->time) > 1e-9 * fmax(1.0, fabs(t))) {
         snprintf(err, n, "communication point %.17g is not the FMU's time %.17g", t, d->time);
-        return 1;
+        return STEP_FAIL;
     }
     env->terminate = 0;
+    env->early = 0;
+    env->event_needed = 0;
+    env->pending_polls = 0;
     env->end_time = t + h;
-    if (model_step(d, t, h, env)) {
+    ModelData before = *d;
+    int r = model_step(d, t, h, env);
+    if (r == STEP_DISCARD) {
+        *d = before;
+        return STEP_DISCARD;
+    }
+    if (r) {
         snprintf(err, n, "the model failed");
-        return 1;
+        return STEP_FAIL;
     }
     d->time = env->end_time;
-    return 0;
+    return STEP_OK;
 }
 #endif

@@ -46,7 +46,15 @@ typedef struct {
     const char *resources; /* the resources folder, with a trailing '/' */
     int terminate;         /* set by model_step: the model asks to end the simulation */
     double end_time;       /* set by model_step when it ends before t + h */
+    int early_allowed;     /* FMI 3: the importer allows returning early from doStep */
+    int event_mode;        /* FMI 3: the importer uses event mode (eventModeUsed) */
+    int early;             /* set by model_step: it returned early, at end_time */
+    int event_needed;      /* set by model_step: an event to handle at end_time (event mode) */
+    int pending_polls;     /* FMI 2: doStep reports fmi2Pending to this many status polls */
 } Env;
+
+/* model_step returns STEP_OK, STEP_FAIL (fmiError) or STEP_DISCARD (fmiDiscard, state kept) */
+enum { STEP_OK = 0, STEP_FAIL = 1, STEP_DISCARD = 2 };
 
 static inline void env_log(Env *env, int status, const char *category, const char *message) {
     if (env->log) env->log(env->inst, status, category, message);
