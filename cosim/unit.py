@@ -97,8 +97,11 @@ class Port:
                 list(np.ravel(value)) if isinstance(value, list | tuple | np.ndarray) else [value]
             )
             kind = str if self.dtype == "str" else bytes
+            if kind is bytes:  # "0x0102ff", as the CSV writes bytes
+                items = [_hex_bytes(x) if isinstance(x, str) else x for x in items]
             if not all(isinstance(x, kind) for x in items):
-                raise ValueError(f"expected {'text' if kind is str else 'bytes'}, got {value!r}")
+                what = "text" if kind is str else 'bytes (YAML !!binary or "0x" and hex digits)'
+                raise ValueError(f"expected {what}, got {value!r}")
             out = np.empty(len(items), dtype=object)
             out[:] = items
             return out
@@ -134,6 +137,16 @@ class Port:
             return np.zeros(self.size, dtype=self.dtype)
         value = np.asarray(self.start, dtype=self.dtype)
         return np.broadcast_to(value, (self.size,)).copy()
+
+
+def _hex_bytes(text: str) -> bytes | str:
+    """b"\x01\x02" from "0x0102"; the text itself if it is not of that form."""
+    if not text.startswith("0x"):
+        return text
+    try:
+        return bytes.fromhex(text[2:])
+    except ValueError:
+        return text
 
 
 @dataclass(frozen=True)

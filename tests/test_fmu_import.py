@@ -28,7 +28,7 @@ from cosim.run import run_plan
 from cosim.scenario.apply import plan_scenario
 from cosim.system import SystemStructure
 from cosim.units.fmi_calls import FmiCallError
-from cosim.units.fmu import FmuFileError, FmuUnit
+from cosim.units.fmu import FmuUnit
 
 BOTH = [2, 3]
 
@@ -278,14 +278,6 @@ def test_state_save_restore_serialize_and_reset_of_a_third_party_fmu(version):
         assert run(0, 100)[30:] == first
     finally:
         unit.end()
-
-
-def test_clocked_fmus_are_refused_saying_what_is_unsupported():
-    with pytest.raises(FmuFileError) as err:
-        FmuUnit("c", build("clocked", 3))
-    message = str(err.value)
-    assert "clock 'tick' (input, intervalVariability=constant" in message
-    assert "clocked co-simulation (event mode) is not supported" in message
 
 
 @pytest.mark.parametrize("version", BOTH)

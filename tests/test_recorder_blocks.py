@@ -250,7 +250,7 @@ class Texts(Typed):
         return UnitDescription(outputs=(*base.outputs, Port("label", 1, dtype="str")))
 
 
-def test_text_ports_are_left_out_of_the_default_record_and_refused_when_asked():
+def test_text_ports_are_recorded_as_csv_and_refused_by_npy():
     from cosim.scenario.apply import _record_signals
     from cosim.scenario.schema import RecordConfig, Scenario
     from cosim.scenario.strict import Problems
@@ -259,7 +259,8 @@ def test_text_ports_are_left_out_of_the_default_record_and_refused_when_asked():
     system.add(Texts("x"), MS)
     problems = Problems("s.yaml")
     chosen = _record_signals(Scenario(), system, problems)
-    assert chosen == [("x", "y"), ("x", "i"), ("x", "u"), ("x", "b")] and not problems
-    asked = Scenario(record=RecordConfig(signals=["x.y", "x.label"]))
+    assert chosen == [("x", "y"), ("x", "i"), ("x", "u"), ("x", "b"), ("x", "label")]
+    assert not problems
+    asked = Scenario(record=RecordConfig(signals=["x.y", "x.label"], format="npy"))
     assert _record_signals(asked, system, problems) == [("x", "y")]
     assert [p.path for p in problems] == ["record.signals[1]"] and "str values" in str(problems[0])

@@ -261,7 +261,9 @@ def _value(data: Any, path: str, problems: Problems) -> tuple[Any, ...] | None:
     or text, for ports of those types (the port's dtype checks the fit)."""
     items = data if isinstance(data, list) else [data]
     if items and (
-        all(isinstance(v, bool) for v in items) or all(isinstance(v, str) for v in items)
+        all(isinstance(v, bool) for v in items)
+        or all(isinstance(v, str) for v in items)
+        or all(isinstance(v, bytes) for v in items)  # YAML !!binary, for FMI Binary ports
     ):
         return tuple(items)
     if not items or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):

@@ -330,6 +330,7 @@ class FmuUnit(Unit):
         tick inside it (then event mode at the tick), and on from where an FMU that returned
         early stands (FMI 3.0 4.2.4: lastSuccessfulTime), handling the event it signals."""
         api, end, now = self._fmi, t_ns + dt_ns, t_ns
+        now_s = t_ns / 1e9  # after an early return: exactly the FMU's lastSuccessfulTime
         while now < end:
             target = min([end] + [c.next_after(self._start_ns, now) for c in self.clocks])
             if target < end and self._fixed_step:
@@ -338,15 +339,16 @@ class FmuUnit(Unit):
                     f"{dt_ns / 1e9:g} s and FMU {self.path.name} cannot shorten its steps: "
                     "choose a period that divides the clock interval"
                 )
-            api.time = now / 1e9
-            result = api.do_step(now / 1e9, (target - now) / 1e9)
-            reached, event = target, False
+            api.time = now_s
+            result = api.do_step(now_s, target / 1e9 - now_s)
+            reached, event, reached_s = target, False, target / 1e9
             if result is not None:
                 if result.terminate:
                     self._request_stop(result, t_ns, dt_ns)
                     return
                 if result.early:
                     reached = min(max(round(result.last_time * 1e9), now), target)
+                    reached_s = result.last_time if reached < target else reached_s
                     if reached == now and not result.event:
                         raise RuntimeError(
                             f"FMU {self.path.name} returned early at {now / 1e9:g} s without "
@@ -356,7 +358,7 @@ class FmuUnit(Unit):
             ticking = self._ticking(reached) if reached == target else []
             if self.event_mode and (ticking or event):
                 self._handle_event(reached, ticking)
-            now = reached
+            now, now_s = reached, reached_s
 
     def _ticking(self, t_ns: int) -> list[int]:
         return [c.vr for c in self.clocks if c.ticks_at(self._start_ns, t_ns)]
