@@ -74,8 +74,19 @@ def describe_fmu(path: Path) -> str:
         f"scenario: kind: fmu, path: {path.name}  (feedthrough: true/false overrides the timing)",
         f"capabilities: state get/set {'yes' if unit.supports_state else 'no'}, serialize "
         f"{'yes' if unit.supports_serialize else 'no'}, variable step "
-        f"{'yes' if cs.canHandleVariableCommunicationStepSize else 'no'}",
+        f"{'yes' if cs.canHandleVariableCommunicationStepSize else 'no'}"
+        + (", early return yes" if unit.early_return else "")
+        + (
+            ", asynchronous steps yes" if unit.fmi_version == 2 and cs.canRunAsynchronuously else ""
+        ),
     ]
+    if unit.clocks:
+        out.append("clocks (event mode: activated by the master at each tick):")
+        out += [
+            f"  {c.name:14s} input, periodic every {c.interval_ns / 1e9:g} s from "
+            f"{c.shift_ns / 1e9:g} s after the start"
+            for c in unit.clocks
+        ]
     for label, ports in (("inputs", desc.inputs), ("outputs", desc.outputs)):
         out.append(f"{label}:" if ports else f"{label}: none")
         for p in ports:
@@ -104,7 +115,7 @@ def _fmu_row(p: Port, v: Any, timing: str) -> str:
     rule = f"{v.causality}, {v.variability}" + (f", initial {initial}" if initial else "")
     start = ""
     if p.start:
-        values = [str(x) for x in p.start]
+        values = ["0x" + x.hex() if isinstance(x, bytes) else str(x) for x in p.start]
         start = "start " + (values[0] if len(set(values)) == 1 else "[" + ", ".join(values) + "]")
     tail = "  ".join(x for x in (timing, start) if x)
     return f"  {shape:14s} {p.dtype:8s} {p.unit or '-':6s} {rule:36s} {tail}".rstrip()
