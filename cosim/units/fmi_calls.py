@@ -541,7 +541,7 @@ class Fmi3Api(FmiApi):
                     "step"
                 )
             raise self.error("fmi3DoStep", status)
-        if self._terminate.value or self._early.value or self._event.value:
+        if self._terminate.value or self._early.value or (self.event_mode and self._event.value):
             if self._early.value and not self.early_return:
                 self.log.append(
                     f"the FMU returned early (at {self._last.value:g} s) although early return "
