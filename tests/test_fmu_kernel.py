@@ -136,7 +136,7 @@ def test_third_party_fmus_give_the_same_bits_at_every_instant(version, monkeypat
 def test_a_unit_that_is_not_eligible_says_why():
     units = [FmuUnit("b", build("bouncing", 2)), FmuUnit("i", build("integrator", 3))]
     try:
-        assert fmu_kernel.ineligible(units[1]) == "not set up"
+        assert fmu_kernel.ineligible(units[1]).startswith("not set up")
         for unit in units:
             unit.setup({}, 0)
         assert fmu_kernel.ineligible(units[0]) == "has ports other than Float64"

@@ -272,11 +272,11 @@ class GaussSeidel(Algorithm):
         of cosim.units.fmu_kernel): an error with the FMU's log, or a requested stop."""
         if phase != fmu_kernel.STEP:
             raise run.units[k].error(phase, status)
-        terminate, last = run.kernel.stop_flags(k)
+        flags = run.kernel.step_flags(k)
         dt = slot.period_ns
         end = t + dt
         try:
-            run.units[k].unit.kernel_stepped(status, terminate, last, t, dt)
+            run.units[k].unit.kernel_stepped(status, flags, t, dt)
         except StopRequested as request:
             end = self._requested(slot, t, dt, request)
         self._stepped(slot, t, end)

@@ -10,7 +10,7 @@
  * scheduler's read rule decided for that connection (which: 0 current, 1 previous).
  *
  * The first call that does not return OK or Warning (or an FMI 3 doStep asking to end the
- * simulation) stops the loop: the unit's index is returned, with the phase and the status,
+ * simulation or returning early) stops the loop: the unit's index is returned, with the phase and the status,
  * and Python finishes that instant as the Python path would (errors with the FMU's log,
  * a requested stop). Built with the system C compiler on first use (cosim.native).
  */
@@ -98,7 +98,7 @@ long step_units(unit_t *units, long n, double t, double h, long *phase, long *st
             for (long j = 0; j < x->nv_d; j++) out[j] = x->d_val[j];
         }
         st = do_step(x, t, h);
-        if (st > 1 || (x->version == 3 && x->terminate)) {
+        if (st > 1 || (x->version == 3 && (x->terminate || x->early))) {
             *phase = PHASE_STEP, *status = st;
             return i;
         }

@@ -104,7 +104,7 @@ def ineligible(unit: Unit) -> str | None:
     unit = fmu
     api, *blocks = unit.kernel_blocks()
     if api is None:
-        return "not set up"
+        return "not set up, or its step is not one doStep of numbers (events, early return, text)"
     for block in blocks:
         if len(block.groups) > 1 or any(not g[0].endswith(_FLOAT) for g in block.groups):
             return "has ports other than Float64"
@@ -188,10 +188,11 @@ class Kernel:
         for k in range(len(self.units)):
             self.array[k].cur = 0
 
-    def stop_flags(self, k: int) -> tuple[bool, float]:
-        """FMI 3: terminateSimulation and lastSuccessfulTime of unit k's last doStep."""
+    def step_flags(self, k: int) -> tuple[bool, bool, bool, float]:
+        """FMI 3: eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
+        of unit k's last doStep."""
         s = self.array[k]
-        return bool(s.terminate), float(s.last)
+        return bool(s.event), bool(s.terminate), bool(s.early), float(s.last)
 
 
 def _address(function: Any) -> int:
