@@ -1,7 +1,8 @@
 """Floors of the benchmarks: what the same work costs with nothing of ours around it.
 
 - the Exudyn floor: the plant's own model and solver stepped by `LockstepSolver.advance`
-  (SolveSteps and the few attribute sets it needs) with the inputs held, no unit, no master;
+  (SolveSteps and the few attribute sets it needs) from the start with the start inputs held,
+  back to the start state every HOLD_STEPS steps (no controller), no unit, no master;
 - the FMU floor: the FMU's own fmi2DoStep called through its function pointer in a loop, no
   inputs set, no outputs read (FMI 3.0 units: not measured);
 - the master floor: the same system structure (units, periods, connections) with every unit
@@ -71,17 +72,32 @@ def master_floor_us(system: SystemStructure, steps: int, base_ns: int, repeat: i
     return best_us(run, repeat)
 
 
+HOLD_STEPS = 100
+"""Steps of the Exudyn floor between returns to the start state (0.1 s at 1 ms)."""
+
+
 def exudyn_floor_us(unit, steps: int, dt_s: float, repeat: int) -> float | None:
-    """SolveSteps of a set-up and started lockstep plant, inputs held; None if not one."""
+    """SolveSteps of a set-up and started lockstep plant from its start state with its start
+    inputs held, no unit code around it; None if not a lockstep plant.
+
+    Held inputs are no control: a plant that needs its controller (the 6-RSS robot on its
+    joint PID holds its static torques and drifts off until Newton fails after ~1.1 s) cannot
+    run `steps` such steps in one go. So the solver returns to the start state (Exudyn
+    Get/SetSystemState, in the timing: ~0.03 us per step) every HOLD_STEPS steps: a feasible
+    motion near the start, where an implicit solver needs no more Newton iterations than in
+    the scenario's motion, so this stays a floor."""
     stepper = getattr(unit, "_stepper", None) or getattr(unit, "stepper", None)
     if stepper is None:
         return None
     substeps = getattr(unit, "substeps", 1)
+    start = stepper.save_state()
 
     def run() -> int:
-        t = stepper.time_s
-        for k in range(1, steps + 1):
-            stepper.advance(t + k * dt_s, substeps, dt_s / substeps)
+        for first in range(0, steps, HOLD_STEPS):
+            stepper.restore_state(start)
+            t = stepper.time_s
+            for k in range(1, min(HOLD_STEPS, steps - first) + 1):
+                stepper.advance(t + k * dt_s, substeps, dt_s / substeps)
         return steps
 
     return best_us(run, repeat)

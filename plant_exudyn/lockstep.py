@@ -45,6 +45,7 @@ order; plants wrap it with their own context.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -137,6 +138,8 @@ class LockstepSolver:
             self.solver = exu.MainSolverImplicitSecondOrder()
         self._initialized = False
         self._time_s = 0.0
+        self._it: Any = self.solver.it  # the solver's iteration settings (one object for life)
+        self._steps_set: tuple[float, int] | None = None  # (maxStepSize, numberOfSteps) set
         self._jacobian = _JacobianPolicy(self.config.jacobian_refresh_iterations)
         if self.config.reuse_jacobian:
             _check_nothing_recorded(mbs)
@@ -157,6 +160,7 @@ class LockstepSolver:
             raise LockstepError("Exudyn InitializeSolver failed (inconsistent system?)")
         self._initialized = True
         self._time_s = t0_s
+        self._steps_set = None
         self._jacobian.fresh = True  # not the initial-acceleration matrix InitializeSolver left
 
     def advance(self, t_end_s: float, substeps: int = 1, step_s: float | None = None) -> None:
@@ -180,15 +184,17 @@ class LockstepSolver:
         end = self._time_s
         for _ in range(substeps):  # the same float sums Exudyn's step loop makes
             end += h
-        it = self.solver.it
+        it = self._it
         it.startTime = self._time_s
         it.currentTime = self._time_s  # SolveSteps continues from currentTime
         # Exudyn clips a step that would pass endTime to the remainder, which is h plus the
         # rounding of the sums above; a margin far below its end tolerance (~1e-10 s) keeps
-        # every step exactly h and adds no extra step.
-        it.endTime = end + 4.0 * float(np.spacing(end)) + 1e-14
-        it.maxStepSize = h  # SolveSteps takes its step size from maxStepSize
-        it.numberOfSteps = substeps
+        # every step exactly h and adds no extra step. (copysign(ulp) is np.spacing, cheaper.)
+        it.endTime = end + 4.0 * math.copysign(math.ulp(end), end) + 1e-14
+        if (h, substeps) != self._steps_set:  # Exudyn leaves both as set (each set ~0.5 us)
+            it.maxStepSize = h  # SolveSteps takes its step size from maxStepSize
+            it.numberOfSteps = substeps
+            self._steps_set = (h, substeps)
         try:
             ok = self.solver.SolveSteps(self.mbs, self.settings)
         except Exception as exc:  # Exudyn raises for some failures, returns False for others
@@ -219,6 +225,7 @@ class LockstepSolver:
         sd.SetTime(exudyn_time)
         self.solver.it.currentTime = exudyn_time
         self._time_s = time_s
+        self._steps_set = None
         self._jacobian.fresh = True
 
     def finalize(self) -> None:

@@ -27,6 +27,7 @@ from cosim.kind import Bound, OneOf, UnitKind, UnitRequest, option
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.lockstep import EXPLICIT_SOLVERS, SOLVERS, LockstepConfig, LockstepSolver
+from plant_exudyn.outputs import StepOutputs
 from plant_exudyn.rss_rigid_model import RigidBodyModel, build_rigid_model
 from plant_exudyn.rss_tree_model import (
     CRANKS,
@@ -89,6 +90,21 @@ def build_model(
     if layout == "rigid":
         return build_rigid_model(geom, mandrel, pose0, stage0)
     return build_tree_model(geom, mandrel, pose0, stage0, layout)
+
+
+_ORDER = ("theta", "theta_dot", "pose", "pose_dot", "stage", "mandrel_pose", "dU_true")
+
+
+def task_uncertainty(
+    geom: RSSGeometry, q: np.ndarray, torques: np.ndarray, nominal_scale: float
+) -> np.ndarray:
+    """The task-space lumped uncertainty (1 - k) (M' X_dd + C' X_d + G' + tau_f') of eq. 6.3
+    for a nominal model k x the true one, along the plant's own motion (no external
+    disturbance on this robot). By eq. 6.3 the bracket is the generalized force the cranks
+    put on the pose coordinates, F = J_inv(X)^T tau (virtual work, J_inv = dtheta/dX),
+    with the crank torques held over the step that led to the state q (13 minimal coords)."""
+    j_inv = inverse_jacobian(geom, q[POSE], q[CRANKS])
+    return (1.0 - nominal_scale) * (j_inv.T @ torques)
 
 
 @dataclass
@@ -194,7 +210,7 @@ class ParallelRobotUnit(Unit):
                 Port("pose_dot", 6, "", "time derivative of the pose vector [m/s, rad/s]"),
                 Port("stage", 1, "rad", "stage angle, unwrapped (multi-turn)"),
                 Port("mandrel_pose", 6, "", "mandrel (stage table) frame pose in the base frame"),
-                Port("dU_true", 6, "", "true lumped uncertainty in task space [N, N m] (_truth)"),
+                Port("dU_true", 6, "", "true task-space lumped uncertainty [N, N m], eq. 6.3"),
             ),
             parameters=(
                 Port("pose0", 6, "", "initial platform pose [m, rad]", home),
@@ -277,31 +293,25 @@ class ParallelRobotUnit(Unit):
         assert self.model is not None, "set up before stepping"
         self.model.set_joint_forces(f)
 
-    def _compute_outputs(self) -> dict[str, np.ndarray]:
-        """All outputs at the current state, read from Exudyn once per step (fresh arrays);
-        ReachError if a crank left its range."""
+    def _compute_outputs(self) -> StepOutputs:
+        """All outputs at the current state, read from Exudyn once per step; ReachError if a
+        crank left its range. Only theta is copied out now: every other port is a fresh copy
+        made when first read, and dU_true (the task Jacobian, ~35 us) is computed only then,
+        from this step's state and torques (plant_exudyn.outputs)."""
         assert self.model is not None, "set up before reading"
-        q, qd, mandrel = self.model.read()
+        q, qd, mandrel = self.model.read()  # fresh arrays, never changed afterwards
         check_crank_range(q[CRANKS])
         self._q = q
-        return {  # copies: a consumer may keep or change its arrays
-            "theta": q[CRANKS].copy(),
-            "theta_dot": qd[CRANKS].copy(),
-            "pose": q[POSE].copy(),
-            "pose_dot": qd[POSE].copy(),
-            "stage": q[STAGE : STAGE + 1].copy(),
-            "mandrel_pose": mandrel,
-            "dU_true": self._truth(q),
+        torques = self._forces[CRANKS].copy()  # _forces is rewritten in place by the next step
+        k, geom = self._nominal_scale, self.geometry
+        derived = {  # copies: a consumer may keep or change its arrays
+            "theta_dot": lambda: qd[CRANKS].copy(),
+            "pose": lambda: q[POSE].copy(),
+            "pose_dot": lambda: qd[POSE].copy(),
+            "stage": lambda: q[STAGE : STAGE + 1].copy(),
+            "dU_true": lambda: task_uncertainty(geom, q, torques, k),
         }
-
-    def _truth(self, q: np.ndarray) -> np.ndarray:
-        """The task-space lumped uncertainty (1 - k) (M' X_dd + C' X_d + G' + tau_f') of eq. 6.3
-        for a nominal model k x the true one, along the plant's own motion (no external
-        disturbance on this robot). By eq. 6.3 the bracket is the generalized force the cranks
-        put on the pose coordinates, F = J_inv(X)^T tau (virtual work, J_inv = dtheta/dX),
-        with the crank torques held over the step that led here."""
-        j_inv = inverse_jacobian(self.geometry, q[POSE], q[CRANKS])
-        return (1.0 - self._nominal_scale) * (j_inv.T @ self._forces[CRANKS])
+        return StepOutputs({"theta": q[CRANKS].copy(), "mandrel_pose": mandrel}, derived, _ORDER)
 
     def get_outputs(self) -> dict[str, np.ndarray]:
         return self._outputs

@@ -39,6 +39,7 @@ from cosim.kind import Bound, OneOf, UnitKind, option
 from cosim.time import to_s
 from cosim.unit import Port, Unit, UnitDescription
 from plant_exudyn.lockstep import SOLVERS, LockstepConfig, LockstepSolver
+from plant_exudyn.outputs import StepOutputs
 
 _AXIS_NAMES = ("x", "y", "z")
 esym: Any = _symbolic  # Exudyn's stub of the symbolic module is narrower than the module
@@ -220,6 +221,36 @@ def _vec6(v: np.ndarray | None) -> np.ndarray:
     return np.zeros(6) if v is None else np.asarray(v, float).reshape(6)
 
 
+_OUTPUT_ORDER = ("q", "qd", "ee_pose", "roller_pose", "limit_violation", "dU_true")
+
+
+def _truth(nominal_scale: float, tau: np.ndarray, tau_d: np.ndarray) -> np.ndarray:
+    """dU = dM qdd + dC qd + dG + d tau_f + tau_d (eq. 6.9) along the plant's own motion,
+    for a nominal model k x the true one (dM = (1 - k) M, ...). Along the motion eq. 6.1
+    holds, M qdd + C qd + G + tau_f = tau - tau_d, with the torques held over the step that
+    led here, so dU = (1 - k) (tau - tau_d) + tau_d exactly. On the sliding surface
+    (s = s_dot = 0: qd_r = qd, qdd_r = qdd) this is eq. 6.9's dU, which the neural SMCs
+    estimate (eq. 6.18)."""
+    return (1.0 - nominal_scale) * (tau - tau_d) + tau_d
+
+
+class _FlangeAngles:
+    """Z-Y-X angles of F_es from a read of link 6's rotation sensor, computed once on demand
+    (ee_pose and roller_pose share them)."""
+
+    __slots__ = ("_r6", "_flange_in_link6", "_angles")
+
+    def __init__(self, r6: np.ndarray, flange_in_link6: np.ndarray):
+        self._r6, self._flange_in_link6 = r6, flange_in_link6
+        self._angles: np.ndarray | None = None
+
+    def __call__(self) -> np.ndarray:
+        if self._angles is None:
+            rot = self._r6.reshape(3, 3) @ self._flange_in_link6
+            self._angles = matrix_to_euler_zyx(rot)
+        return self._angles
+
+
 class SerialRobotUnit(Unit):
     """The M-20iA plant as a co-simulation unit (feedthrough=False: outputs belong to t + dt).
 
@@ -323,9 +354,9 @@ class SerialRobotUnit(Unit):
         self._apply_inputs()
         stepper.advance(to_s(t_ns + dt_ns), self.substeps, to_s(dt_ns) / self.substeps)
         outputs = self._compute_outputs()
-        if not math.isfinite(float(outputs["q"].sum() + outputs["qd"].sum())):
-            state = np.concatenate([outputs["q"], outputs["qd"]])
-            raise RuntimeError(f"non-finite robot state after the step: {state}")
+        q, qd = outputs["q"], outputs["qd"]
+        if not math.isfinite(sum(q.tolist()) + sum(qd.tolist())):  # NaN or inf in either
+            raise RuntimeError(f"non-finite robot state after the step: {np.concatenate([q, qd])}")
         self._outputs = outputs
 
     def get_outputs(self) -> dict[str, np.ndarray]:
@@ -335,36 +366,36 @@ class SerialRobotUnit(Unit):
             self._outputs = self._compute_outputs()
         return self._outputs
 
-    def _compute_outputs(self) -> dict[str, np.ndarray]:
-        """All outputs at the current state, computed once per step (fresh arrays)."""
+    def _compute_outputs(self) -> StepOutputs:
+        """All outputs at the current state: q, qd and the three sensors read from Exudyn now
+        (fresh arrays); poses, limit flag and dU_true derived from them and from the inputs
+        held over the step when first read (plant_exudyn.outputs)."""
         model = self.model
         assert model is not None
-        q, qd = model.q(), model.qd()
+        mbs = model.mbs
+        data = mbs.systemData
+        q: np.ndarray = data.GetODE2Coordinates()  # type: ignore[assignment]  # fresh ndarray
+        qd: np.ndarray = data.GetODE2Coordinates_t()  # type: ignore[assignment]  # (stub: list)
+        r6 = np.asarray(mbs.GetSensorValues(model.flange_sensor_rot))
+        flange = np.asarray(mbs.GetSensorValues(model.flange_sensor_pos), dtype=float)
+        roller = np.asarray(mbs.GetSensorValues(model.roller_sensor_pos), dtype=float)
+        angles = _FlangeAngles(r6, model.flange_in_link6)
+        tau, tau_d = self._inputs["tau"], self._inputs["tau_d"]  # replaced, never changed in place
+        k = self._nominal_scale
+        derived = {
+            "ee_pose": lambda: np.concatenate([flange, angles()]),
+            "roller_pose": lambda: np.concatenate([roller, angles()]),
+            "limit_violation": lambda: self._limit_violation(q, qd),
+            "dU_true": lambda: _truth(k, tau, tau_d),
+        }
+        return StepOutputs({"q": q, "qd": qd}, derived, _OUTPUT_ORDER)
+
+    def _limit_violation(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """[1.0] while a joint is outside its position limits or past its speed, else [0.0]
+        (limits fixed at setup)."""
         over = bool((np.abs(q - self._q_mid) > self._q_half).any())
         over = over or bool((np.abs(qd) > self._qd_max).any())
-        rot = model.flange_rotation()
-        angles = matrix_to_euler_zyx(rot)
-        flange = np.asarray(model.mbs.GetSensorValues(model.flange_sensor_pos), dtype=float)
-        roller = np.asarray(model.mbs.GetSensorValues(model.roller_sensor_pos), dtype=float)
-        return {
-            "q": q,
-            "qd": qd,
-            "ee_pose": np.concatenate([flange, angles]),
-            "roller_pose": np.concatenate([roller, angles]),
-            "limit_violation": np.array([1.0 if over else 0.0]),
-            "dU_true": self._truth(),
-        }
-
-    def _truth(self) -> np.ndarray:
-        """dU = dM qdd + dC qd + dG + d tau_f + tau_d (eq. 6.9) along the plant's own motion,
-        for a nominal model k x the true one (dM = (1 - k) M, ...). Along the motion eq. 6.1
-        holds, M qdd + C qd + G + tau_f = tau - tau_d, with the torques held over the step that
-        led here, so dU = (1 - k) (tau - tau_d) + tau_d exactly. On the sliding surface
-        (s = s_dot = 0: qd_r = qd, qdd_r = qdd) this is eq. 6.9's dU, which the neural SMCs
-        estimate (eq. 6.18)."""
-        k = self._nominal_scale
-        tau, tau_d = self._inputs["tau"], self._inputs["tau_d"]
-        return (1.0 - k) * (tau - tau_d) + tau_d
+        return np.array([1.0 if over else 0.0])
 
     def end(self) -> None:
         if self._stepper is not None:
@@ -382,8 +413,8 @@ class SerialRobotUnit(Unit):
 
     def _apply_inputs(self) -> None:
         if self.model is not None:
-            force = self._inputs["tau"] - self._inputs["tau_d"]
-            if not math.isfinite(float(force.sum())):
+            force = (self._inputs["tau"] - self._inputs["tau_d"]).tolist()
+            if not math.isfinite(sum(force)):  # NaN or inf in either input
                 bad = [k for k in ("tau", "tau_d") if not np.all(np.isfinite(self._inputs[k]))]
                 raise RuntimeError(f"input {bad[0]} is not finite: {self._inputs[bad[0]]}")
             self.model.mbs.SetObjectParameter(self.model.tree, "jointForceVector", force)
