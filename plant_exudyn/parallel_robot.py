@@ -135,6 +135,32 @@ class JointPid:
         self.previous = None if state[1] is None else state[1].copy()
 
 
+@dataclass
+class AxisPid:
+    """JointPid's law (eq. 5.48) for one axis (the stage) in float arithmetic: the same IEEE
+    operations in the same order as JointPid on one-element arrays, so the same torques to
+    the bit, at a fraction of the cost of NumPy calls on one-element arrays."""
+
+    kp: float
+    ki: float
+    kd: float
+    integral: float = 0.0
+    previous: float | None = None
+
+    def torque(self, error: float, dt: float, commit: bool = True) -> float:
+        integral = self.integral + error * dt
+        rate = 0.0 if self.previous is None else (error - self.previous) / dt
+        if commit:
+            self.integral, self.previous = integral, error
+        return self.kp * error + self.ki * integral + self.kd * rate
+
+    def state(self) -> tuple[float, float | None]:
+        return self.integral, self.previous
+
+    def set_state(self, state: tuple[float, float | None]) -> None:
+        self.integral, self.previous = state
+
+
 class ParallelRobotUnit(Unit):
     """The 6-RSS robot with rotary stage and Y mandrel as a co-simulation plant (feedthrough False).
 
@@ -243,7 +269,7 @@ class ParallelRobotUnit(Unit):
         integral = np.divide(preload, ki, out=np.zeros(6), where=ki != 0.0)
         self.pid = JointPid(par["kp"], ki, par["kd"], integral)
         sg = par["stage_gains"]
-        self.stage_pid = JointPid(sg[:1], sg[1:2], sg[2:3], np.zeros(1))
+        self.stage_pid = AxisPid(*sg.tolist()[:3])
         self._outputs = self._compute_outputs()
         # inputs not set before start() keep their declared start values (cosim.unit); the
         # master sets connected ones to their values at the start time before start()
@@ -289,7 +315,8 @@ class ParallelRobotUnit(Unit):
             f[CRANKS] = self.pid.torque(self.command - q[CRANKS], step, commit)
         else:
             f[CRANKS] = self.command
-        f[STAGE] = self.stage_pid.torque(self.stage_command - q[STAGE : STAGE + 1], step, commit)[0]
+        error = self.stage_command.item() - q.item(STAGE)
+        f[STAGE] = self.stage_pid.torque(error, step, commit)
         assert self.model is not None, "set up before stepping"
         self.model.set_joint_forces(f)
 
