@@ -20,7 +20,8 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from floors import exudyn_floor_us, fmu_floor_us, master_floor_us
+import numpy as np
+from floors import Replay, exudyn_floor_us, fmu_floor_us, master_floor_us
 
 from cosim.execution import Execution
 from cosim.observers.recorder import CsvRecorder
@@ -40,9 +41,14 @@ def load(path: Path, variant: str | None):
 
 
 def timed_run(
-    path: Path, variant: str | None, seconds: float, instrument: bool
+    path: Path,
+    variant: str | None,
+    seconds: float,
+    instrument: bool,
+    steps: dict[str, Replay] | None = None,
 ) -> tuple[float, Counter]:
-    """Wall time of the stepping loop (setup excluded) and, if asked, per-call totals."""
+    """Wall time of the stepping loop (setup excluded) and, if asked, per-call totals; with
+    `steps`, also each unit's steps and inputs (bench/floors.py replays them)."""
     plan = load(path, variant)
     totals: Counter = Counter()
     if instrument:
@@ -57,6 +63,9 @@ def timed_run(
                     return out
 
                 setattr(entry.unit, method, wrapped)
+    for name, entry in plan.system.units.items():
+        if steps is not None:
+            _log_steps(entry.unit, steps.setdefault(name, []))
     with tempfile.TemporaryDirectory() as tmp:
         recorder = CsvRecorder(Path(tmp) / "ts.csv", plan.record, plan.record_period_ns)
         marks: list[float] = []
@@ -70,6 +79,23 @@ def timed_run(
         execution.run()
         wall = time.perf_counter() - marks[0]
     return wall, totals
+
+
+def _log_steps(unit, log: Replay) -> None:
+    """Append (t_ns, dt_ns, inputs set since the last step) to `log` at each do_step."""
+    pending: dict[str, np.ndarray] = {}
+    set_inputs, do_step = unit.set_inputs, unit.do_step
+
+    def logged_set_inputs(values) -> None:
+        pending.update({k: np.array(v, copy=True) for k, v in values.items()})
+        set_inputs(values)
+
+    def logged_do_step(t_ns: int, dt_ns: int) -> None:
+        log.append((t_ns, dt_ns, dict(pending)))
+        pending.clear()
+        do_step(t_ns, dt_ns)
+
+    unit.set_inputs, unit.do_step = logged_set_inputs, logged_do_step
 
 
 def main() -> None:
@@ -95,10 +121,15 @@ def main() -> None:
         print(f"  {key:28s} {total / steps * 1e6:7.1f}")
     units = sum(totals.values())
     print(f"  {'master + recorder (rest)':28s} {(wall - units) / steps * 1e6:7.1f}")
-    print_floors(args.scenario, args.variant, min(steps, 2000), args.repeat)
+    floor_steps = min(steps, 2000)
+    steps_of: dict[str, Replay] = {}  # the floors' replays, from a run of their own
+    timed_run(args.scenario, args.variant, floor_steps * step_s, False, steps_of)
+    print_floors(args.scenario, args.variant, floor_steps, args.repeat, steps_of)
 
 
-def print_floors(path: Path, variant: str | None, steps: int, repeat: int) -> None:
+def print_floors(
+    path: Path, variant: str | None, steps: int, repeat: int, steps_of: dict[str, Replay]
+) -> None:
     """The floors of the figures above, on a fresh copy of the plan (bench/floors.py)."""
     plan = load(path, variant)
     base = plan.scenario.time.step
@@ -108,7 +139,7 @@ def print_floors(path: Path, variant: str | None, steps: int, repeat: int) -> No
     try:
         for name, e in plan.system.units.items():
             n = max(1, steps * base // e.period_ns)
-            plant = exudyn_floor_us(e.unit, n, e.period_ns / 1e9, repeat)
+            plant = exudyn_floor_us(e.unit, steps_of.get(name, [])[:n], repeat)
             if plant is not None:
                 print(f"  {name + ' Exudyn solver alone':28s} {plant:7.1f}")
             fmu = fmu_floor_us(e.unit, n, e.period_ns / 1e9, repeat)

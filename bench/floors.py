@@ -1,8 +1,8 @@
 """Floors of the benchmarks: what the same work costs with nothing of ours around it.
 
-- the Exudyn floor: the plant's own model and solver stepped by `LockstepSolver.advance`
-  (SolveSteps and the few attribute sets it needs) from the start with the start inputs held,
-  back to the start state every HOLD_STEPS steps (no controller), no unit, no master;
+- the Exudyn floor: the plant's own model and solver, `LockstepSolver.advance` (SolveSteps and
+  the few attribute sets it needs) timed alone while the plant replays its steps and inputs
+  of the scenario run (the same motion), no unit code, no master;
 - the FMU floor: the FMU's own fmi2DoStep called through its function pointer in a loop, no
   inputs set, no outputs read (FMI 3.0 units: not measured);
 - the master floor: the same system structure (units, periods, connections) with every unit
@@ -72,35 +72,43 @@ def master_floor_us(system: SystemStructure, steps: int, base_ns: int, repeat: i
     return best_us(run, repeat)
 
 
-HOLD_STEPS = 100
-"""Steps of the Exudyn floor between returns to the start state (0.1 s at 1 ms)."""
+Replay = list[tuple[int, int, dict[str, np.ndarray]]]
+"""A unit's steps in a run: (t_ns, dt_ns, the inputs set since the step before)."""
 
 
-def exudyn_floor_us(unit, steps: int, dt_s: float, repeat: int) -> float | None:
-    """SolveSteps of a set-up and started lockstep plant from its start state with its start
-    inputs held, no unit code around it; None if not a lockstep plant.
+def exudyn_floor_us(unit, replay: Replay, repeat: int) -> float | None:
+    """SolveSteps of a lockstep plant on the scenario's own motion; None if not such a plant.
 
-    Held inputs are no control: a plant that needs its controller (the 6-RSS robot on its
-    joint PID holds its static torques and drifts off until Newton fails after ~1.1 s) cannot
-    run `steps` such steps in one go. So the solver returns to the start state (Exudyn
-    Get/SetSystemState, in the timing: ~0.03 us per step) every HOLD_STEPS steps: a feasible
-    motion near the start, where an implicit solver needs no more Newton iterations than in
-    the scenario's motion, so this stays a floor."""
+    From its start state the unit replays the steps and inputs it had in the scenario
+    (`replay`), so it moves exactly as it did there, and only its `LockstepSolver.advance`
+    calls are timed: the solver with no unit code around it. (Holding the start inputs
+    instead is no floor: the 6-RSS plant without its controller drifts off and Newton fails
+    after ~1.1 s, and near rest its Newton steps fail the relative test more often.)"""
     stepper = getattr(unit, "_stepper", None) or getattr(unit, "stepper", None)
-    if stepper is None:
+    if stepper is None or not replay:
         return None
-    substeps = getattr(unit, "substeps", 1)
-    start = stepper.save_state()
+    start = unit.save_state()
+    solve, spent = stepper.advance, [0.0]
 
-    def run() -> int:
-        for first in range(0, steps, HOLD_STEPS):
-            stepper.restore_state(start)
-            t = stepper.time_s
-            for k in range(1, min(HOLD_STEPS, steps - first) + 1):
-                stepper.advance(t + k * dt_s, substeps, dt_s / substeps)
-        return steps
+    def timed(*args) -> None:
+        t0 = time.perf_counter()
+        solve(*args)
+        spent[0] += time.perf_counter() - t0
 
-    return best_us(run, repeat)
+    best = float("inf")
+    stepper.advance = timed
+    try:
+        for _ in range(repeat):
+            unit.restore_state(start)
+            spent[0] = 0.0
+            for t_ns, dt_ns, inputs in replay:
+                if inputs:
+                    unit.set_inputs(inputs)
+                unit.do_step(t_ns, dt_ns)
+            best = min(best, spent[0] / len(replay))
+    finally:
+        del stepper.advance
+    return best * 1e6
 
 
 def fmu_floor_us(unit, steps: int, dt_s: float, repeat: int) -> float | None:
