@@ -164,3 +164,33 @@ def test_clocks_that_stay_unsupported_are_refused_saying_what(tmp_path, old, new
     text = str(err.value)
     assert "clock 'tick' (" in text and message in text
     assert "supports input clocks with intervalVariability constant or fixed" in text
+
+
+def test_a_clock_tick_inside_a_step_of_a_fixed_step_fmu_is_an_error_naming_both(tmp_path):
+    """An FMU that cannot shorten its steps cannot be stopped at a tick inside one."""
+    flag = b'canHandleVariableCommunicationStepSize="true"'
+    path = rewritten(
+        build("clocked", 3), tmp_path, lambda x: x.replace(flag, flag.replace(b"true", b"false"))
+    )
+    unit = FmuUnit("c", path)
+    unit.setup({}, 0)
+    try:
+        unit.start()
+        unit.do_step(0, 200_000_000)
+        unit.do_step(200_000_000, 200_000_000)
+        with pytest.raises(RuntimeError, match=r"a clock ticks at 0.5 s inside the step 0.4 s"):
+            unit.do_step(400_000_000, 200_000_000)
+    finally:
+        unit.end()
+
+
+def test_cosim_describe_lists_the_clocks_and_the_step_capabilities(capsys):
+    from cosim.cli import main
+
+    assert main(["describe", str(build("clocked", 3))]) == 0
+    text = capsys.readouterr().out
+    assert "  tick           input, periodic every 0.5 s from 0 s after the start" in text
+    assert main(["describe", str(build("stepper", 3))]) == 0
+    assert "early return yes" in capsys.readouterr().out
+    assert main(["describe", str(build("stepper", 2))]) == 0
+    assert "asynchronous steps yes" in capsys.readouterr().out

@@ -437,13 +437,15 @@ class Fmi2Api(FmiApi):
                 return None
         if status == DISCARD:
             flag, last = c_int(), c_double()
-            self.call("fmi2GetRealStatus", 2, byref(last))  # fmi2LastSuccessfulTime
             if self.function("fmi2GetBooleanStatus")(self.c, 3, byref(flag)) <= 1 and flag.value:
+                self.call("fmi2GetRealStatus", 2, byref(last))  # fmi2LastSuccessfulTime
                 return StepResult(True, last.value)
+            known = self.function("fmi2GetRealStatus")(self.c, 2, byref(last)) <= 1
             self.log.append(
                 f"the FMU discarded the step {t:g} s + {h:g} s without asking to end "
-                f"(fmi2Terminated false, last successful time {last.value:g} s); this importer "
-                "does not retry with a smaller step"
+                "(fmi2Terminated false"
+                + (f", last successful time {last.value:g} s" if known else "")
+                + "); this importer does not retry with a smaller step"
             )
         raise self.error("fmi2DoStep", status)
 
