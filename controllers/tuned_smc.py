@@ -22,8 +22,22 @@ is what U_n = 2 m_n P_n / T^2 makes the network's own input derivative J~:
     Kp_n <- Kp_n + eta_n Kp0_n e~_n J~_n (s~_n(k) - s~_n(k-1))
     Ki_n <- Ki_n + eta_n Ki0_n e~_n J~_n s~_n(k)
 
-then clipped to [gain_min, gain_max] times the initial gain (default 0.25..4: with the
-default rates lambda_p T = 0.21, 4 Kp0 keeps the discrete loop's Kp T / m below 2).
+then projected onto the gain box (`damping_box`).
+
+Gain box (a projection after every update, `damping_box`). Each gain stays in [gain_min,
+gain_max] times its initial value, default 0.25..2, and Ki / Ki0 <= (Kp / Kp0)^2: the damping
+ratio Kp / (2 sqrt(m Ki)) of the PI loop m s_dot = -Kp s - Ki int(s) never falls below its
+initial value (1 with the default rates, lambda_i = lambda_p^2 / 4). Why both: with J~ > 0 the
+rule of eq. 5.22 raises Ki whenever e s > 0, which a lagging loop gives on most samples (75-88 %
+in pbvs_case1), so Ki ratchets to its limit, while Kp follows e (s(k) - s(k-1)), mostly the
+AKF's rate noise on the rotations (eps = 0.01 rad/s is about that noise), and drifts either
+way. With the old box (0.25..4, no damping bound) the gamma axis reached Kp 0.25-0.36 Kp0 under
+Ki 4 Ki0 and diverged: pbvs_case1/2 on seeds 5-8, RBF/BP/SN, completed 7 of 24 runs; the 4 Kp0
+limit came from Kp T / m < 2 of the plant alone; the linear loop of tests/test_z_loop_model.py
+with the AKF at pbvs_case1's Q (no plant damping) has spectral radius 1.00-1.01 on the rotations
+at 4 Kp0, 4 Ki0 and 0.94-0.97 at 2 Kp0, 4 Ki0.
+gain_max 2 alone: 12 of 24; the damping bound alone (SN): 6 of 8; both: 20 of 24 (README,
+chapter 5). Ki is lowered first; Kp is raised only where Ki sits at its floor lo Ki0.
 
 Learning-rate bounds (what replaces eqs. 5.32-5.35, enforced at every sample and per axis).
 With Dtheta = mu e* g (g = dX_f/dtheta), eqs. 5.32/5.33 reduce to a condition between mu(k)
@@ -65,7 +79,7 @@ TUNING = Layout(
         Field("eta", 1, "", "gain learning rate (eq. 5.20), upper limit of eta_n", None),
         Field("alpha", 1, "", "momentum coefficient (eq. 5.15)", None),
         Field("gain_min", 1, "", "lower gain limit, times the initial gain", 0.25),
-        Field("gain_max", 1, "", "upper gain limit, times the initial gain", 4.0),
+        Field("gain_max", 1, "", "upper gain limit, times the initial gain", 2.0),
         Field("pose_scale", 6, "", "pose normalisation P_n of the identifier [m, rad]", POSE_SCALE),
         Field("force_scale", 6, "", "increment normalisation U_n = 2 m_n P_n / T^2 [N, N m]", None),
         Field("inertia", 6, "", "nominal inertia m_n of the Jacobian scale T^2 / (2 m_n)", None),
@@ -140,7 +154,16 @@ def _tune(kp, ki, j, e, s, s_prev, par, n):
     lo, hi = par["gain_min"], par["gain_max"]
     kp = ca.fmin(ca.fmax(kp + eta * kp0 * e_n * j * ds_n, lo * kp0), hi * kp0)
     ki = ca.fmin(ca.fmax(ki + eta * ki0 * e_n * j * s_n, lo * ki0), hi * ki0)
-    return kp, ki, eta
+    return (*damping_box(kp, ki, kp0, ki0, lo), eta)
+
+
+def damping_box(kp, ki, kp0, ki0, lo):
+    """Keep Ki / Ki0 <= (Kp / Kp0)^2: the PI loop's damping never below the initial one.
+
+    Ki is lowered first (it is the gain that ratchets); Kp is raised only where Ki sits at
+    its floor lo Ki0 (module docstring, "Gain box")."""
+    ki = ca.fmin(ki, ca.fmax(ki0 * (kp / kp0) ** 2, lo * ki0))
+    return ca.fmax(kp, kp0 * ca.sqrt(ki / ki0)), ki
 
 
 def _defaults(dyn, ident: Identifier, overrides, hold_pose) -> dict[str, object]:

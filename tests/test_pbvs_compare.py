@@ -18,6 +18,7 @@ import pytest
 
 from cosim.compare import run_comparison, slug
 from cosim.recording import read_csv
+from cosim.run import run_plan
 from cosim.scenario.apply import plan_scenario
 from cosim.time import parse_duration
 
@@ -63,6 +64,8 @@ def test_tuned_variants_record_gains_inside_their_limits(comparison):
         for gain in ("Kp", "Ki"):
             ratio = rec.signal(f"ctrl.{gain}_k") / par[gain]
             assert np.all((ratio >= par["gain_min"] - 1e-12) & (ratio <= par["gain_max"] + 1e-12))
+        kp, ki = (rec.signal(f"ctrl.{g}_k") / par[g] for g in ("Kp", "Ki"))
+        assert np.all(ki <= kp**2 * (1 + 1e-12))  # the damping box of tuned_smc.py
 
 
 def test_comparison_tables_and_plots_name_every_variant(comparison):
@@ -76,3 +79,21 @@ def test_comparison_tables_and_plots_name_every_variant(comparison):
     for v in VARIANTS:
         assert (folder / slug(v) / "timeseries.csv").exists()
     assert (folder / "pose_errors.png").exists()
+
+
+def test_sn_smc_stays_bounded_through_case_1s_late_run(tmp_path):
+    """pbvs_case1's SN-SMC to 16 s: its Kp, Ki used to ratchet into a poorly damped pair (gamma:
+    Kp 0.36 Kp0 under Ki 4 Ki0), the error grew from 10 s and the run failed at 15.345 s.
+    Through the damping box it completes, the gains keep Ki / Ki0 <= (Kp / Kp0)^2, and from 10 s
+    on the pose error stays inside Theorem 1's ultimate bound eps / gamma."""
+    plan = plan_scenario(SCENARIOS / "pbvs_case1.yaml", [SCENARIOS]).variants["SN-SMC"]
+    result = run_plan(plan, tmp_path, False, parse_duration("16 s"))
+    ctrl = plan.system.units["ctrl"].unit.step
+    par = {p.name: np.asarray(p.start) for p in ctrl.parameters}
+    rec = read_csv(result.csv)
+    assert rec.time[-1] > 15.9
+    kp, ki = rec.signal("ctrl.Kp_k") / par["Kp"], rec.signal("ctrl.Ki_k") / par["Ki"]
+    assert np.all(ki <= kp**2 * (1 + 1e-12))
+    late = rec.window(10.0)
+    worst = np.max(np.abs(late.signal("reference.y") - late.signal("robot.pose")), axis=0)
+    assert np.all(worst < par["eps"] / par["gamma"]), worst

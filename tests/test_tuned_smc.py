@@ -101,6 +101,9 @@ def tuned_numpy(net, project, u, st, p, base, hold_force):
             lo, hi = p["gain_min"][0], p["gain_max"][0]
             new["Kp"][n] = np.clip(st["Kp"][n] + eta * kp0 * en * j * dsn, lo * kp0, hi * kp0)
             new["Ki"][n] = np.clip(st["Ki"][n] + eta * ki0 * en * j * sn, lo * ki0, hi * ki0)
+            # damping box: Ki / Ki0 <= (Kp / Kp0)^2, Ki lowered first, Kp raised at Ki's floor
+            new["Ki"][n] = min(new["Ki"][n], max(ki0 * (new["Kp"][n] / kp0) ** 2, lo * ki0))
+            new["Kp"][n] = max(new["Kp"][n], kp0 * np.sqrt(new["Ki"][n] / ki0))
             new["theta"][b], new["theta_prev"][b] = th_new, th
             new["mu"][n], new["eta"][n] = mu, eta
             new["bound_mu"][n], new["bound_eta"][n] = mu * (g @ g), eta * big_g
@@ -200,8 +203,10 @@ def test_learning_rates_stay_inside_the_enforced_bounds(dyn, kind):
         mu, eta = y[36:42], y[42:48]
         bound_hits += [np.sum(mu < 50.0), np.sum(eta < 1e4)]
         kp, ki = y[24:30] / p["Kp"], y[30:36] / p["Ki"]
-        assert np.all((kp >= 0.25 - 1e-12) & (kp <= 4 + 1e-12))
-        assert np.all((ki >= 0.25 - 1e-12) & (ki <= 4 + 1e-12))
+        lo, hi = p["gain_min"][0], p["gain_max"][0]
+        assert np.all((kp >= lo - 1e-12) & (kp <= hi + 1e-12))
+        assert np.all((ki >= lo - 1e-12) & (ki <= hi + 1e-12))
+        assert np.all(ki <= kp**2 * (1 + 1e-12))  # the damping box
     assert np.all(bound_hits > 0), bound_hits
 
 
@@ -214,7 +219,8 @@ def test_default_tuning_moves_the_gains_inside_their_limits(dyn, kind):
     for _, _, ((y, _, _),) in closed_loop(dyn, [step], 90):
         ratios.append(np.concatenate([y[24:30] / p["Kp"], y[30:36] / p["Ki"]]))
     ratios = np.asarray(ratios)
-    assert np.all((ratios >= 0.25 - 1e-12) & (ratios <= 4 + 1e-12))
+    assert np.all((ratios >= p["gain_min"][0] - 1e-12) & (ratios <= p["gain_max"][0] + 1e-12))
+    assert np.all(ratios[:, 6:] <= ratios[:, :6] ** 2 * (1 + 1e-12))  # the damping box
     assert np.max(np.abs(ratios[-1] - 1)) > 0.01, ratios[-1]
 
 
