@@ -13,9 +13,8 @@
 # Controllers (compare.variants): SMC (eqs. 5.4-5.10), SN-SMC, BP-SMC and RBF-SMC (Kp, Ki
 # auto-tuned through a single neuron, a BP network or an RBF network: controllers/tuned_smc.py),
 # all from the task SMC's default gains. 20 s simulated, tables after the 10 s transient.
-# Known defect: the SN-SMC's gains ratchet up and its run diverges (non-finite transformer output
-# at 15.35 s with the AKF's S of pbvs_base.yaml); the comparison tabulates the other three and
-# exits 1 naming it (README, chapter 5).
+# The tuned gains stay in the box of controllers/tuned_smc.py (0.25..2 x, Ki / Ki0 <= (Kp / Kp0)^2);
+# with the former box (0.25..4) the SN-SMC's run diverged at 15.345 s (README, chapter 5).
 extends: pbvs_base.yaml
 name: pbvs_case1
 description: PBVS Case 1 (section 5.6.3), sinusoid 0.5 rad/s, four controllers
