@@ -326,6 +326,26 @@ class FmuUnit(Unit):
         if result is not None:
             self._request_stop(result, t_ns, dt_ns)
 
+    # --- hooks of the native stepping kernel (cosim.units.fmu_kernel) ---
+    def kernel_blocks(self) -> tuple[FmiApi | None, _Block, _Block, _Block]:
+        """The API (None before setup, or when a step is more than one doStep: event mode,
+        early return; or with String/Binary ports) and the input, direct-output and
+        after-step blocks the kernel steps on."""
+        plain = self._plain and not (self._text_in or self._texts)
+        return self._api if plain else None, self._inputs, self._direct, self._after
+
+    def kernel_stepped(
+        self, status: int, flags: tuple[bool, bool, bool, float], t_ns: int, dt_ns: int
+    ) -> None:
+        """The kernel set the inputs, got the direct outputs (into this unit's arrays) and
+        made doStep(t, dt) with this `status` (FMI 3: these doStep `flags`): what do_step
+        does with its result."""
+        self._dirty = False
+        self._direct_fresh = True
+        result = self._fmi.step_outcome(status, t_ns / 1e9, dt_ns / 1e9, flags)
+        if result is not None:
+            self._request_stop(result, t_ns, dt_ns)
+
     def _step_with_events(self, t_ns: int, dt_ns: int) -> None:
         """One communication step t -> t + dt as several doSteps where needed: up to each clock
         tick inside it (then event mode at the tick), and on from where an FMU that returned
