@@ -69,7 +69,7 @@ def bad_values(tp: Any) -> st.SearchStrategy:
             if isinstance(m, OneOf):
                 out.append(st.text(max_size=8).filter(lambda s, m=m: s not in m.values))
         if base is int:
-            out.append(st.floats(allow_nan=False).filter(lambda x: x != int(x)))
+            out.append(st.floats(allow_nan=False).filter(lambda x: math.isinf(x) or x != int(x)))
     return st.one_of(out)
 
 
