@@ -56,6 +56,7 @@ class SerialRobotModel:
     flange_sensor_pos: int
     flange_sensor_rot: int
     roller_sensor_pos: int
+    roller_local: tuple[float, float, float]  # F_r's origin in link 6's Exudyn frame
     com_sensors: tuple[int, ...]
     flange_in_link6: np.ndarray  # rotation of F_es in the Exudyn frame of link 6
     friction: Any = None  # the symbolic friction function: must live as long as the system
@@ -175,6 +176,7 @@ def build_serial_robot(
         flange_sensor_pos=sensor(5, np.zeros(3), pos),
         flange_sensor_rot=sensor(5, np.zeros(3), exu.OutputVariableType.RotationMatrix),
         roller_sensor_pos=sensor(5, roller_local, pos),
+        roller_local=tuple(roller_local.tolist()),
         com_sensors=tuple(
             sensor(i, np.asarray(robot.GetLink(i).COM, float), pos) for i in range(6)
         ),
@@ -232,6 +234,15 @@ def _truth(nominal_scale: float, tau: np.ndarray, tau_d: np.ndarray) -> np.ndarr
     (s = s_dot = 0: qd_r = qd, qdd_r = qdd) this is eq. 6.9's dU, which the neural SMCs
     estimate (eq. 6.18)."""
     return (1.0 - nominal_scale) * (tau - tau_d) + tau_d
+
+
+def _on_link(origin: np.ndarray, r6: np.ndarray, local: tuple[float, float, float]) -> np.ndarray:
+    """origin + R6 local for a read of link 6's origin and rotation (flat, row-major): the
+    sums in the order of Exudyn's Position sensor (p + A v, each row from its first column),
+    so the bytes of the roller sensor, without its call (tests/test_plant_outputs.py)."""
+    o, r = origin.tolist(), r6.tolist()
+    x, y, z = local
+    return np.array([o[i] + (r[3 * i] * x + r[3 * i + 1] * y + r[3 * i + 2] * z) for i in range(3)])
 
 
 class _FlangeAngles:
@@ -367,9 +378,10 @@ class SerialRobotUnit(Unit):
         return self._outputs
 
     def _compute_outputs(self) -> StepOutputs:
-        """All outputs at the current state: q, qd and the three sensors read from Exudyn now
-        (fresh arrays); poses, limit flag and dU_true derived from them and from the inputs
-        held over the step when first read (plant_exudyn.outputs)."""
+        """All outputs at the current state: q, qd and two sensors (link 6's origin and
+        rotation) read from Exudyn now (fresh arrays); poses, limit flag and dU_true derived
+        from them and from the inputs held over the step when first read
+        (plant_exudyn.outputs)."""
         model = self.model
         assert model is not None
         mbs = model.mbs
@@ -378,13 +390,14 @@ class SerialRobotUnit(Unit):
         qd: np.ndarray = data.GetODE2Coordinates_t()  # type: ignore[assignment]  # (stub: list)
         r6 = np.asarray(mbs.GetSensorValues(model.flange_sensor_rot))
         flange = np.asarray(mbs.GetSensorValues(model.flange_sensor_pos), dtype=float)
-        roller = np.asarray(mbs.GetSensorValues(model.roller_sensor_pos), dtype=float)
         angles = _FlangeAngles(r6, model.flange_in_link6)
         tau, tau_d = self._inputs["tau"], self._inputs["tau_d"]  # replaced, never changed in place
         k = self._nominal_scale
         derived = {
             "ee_pose": lambda: np.concatenate([flange, angles()]),
-            "roller_pose": lambda: np.concatenate([roller, angles()]),
+            "roller_pose": lambda: np.concatenate(
+                [_on_link(flange, r6, model.roller_local), angles()]
+            ),
             "limit_violation": lambda: self._limit_violation(q, qd),
             "dU_true": lambda: _truth(k, tau, tau_d),
         }

@@ -124,6 +124,29 @@ def test_serial_outputs_read_late_are_the_bytes_computed_at_their_step():
     assert any(g["limit_violation"][0] == 0.0 for g, _ in kept)
 
 
+def test_the_roller_position_is_the_bytes_of_exudyns_own_sensor_over_a_wide_motion():
+    """roller_pose's position is computed from link 6's origin and rotation, in the order of
+    Exudyn's Position sensor at the roller offset (which the plant no longer calls per step):
+    the same bytes at every state of a violent motion (torques of +-150 N m, every joint
+    turning, 1.5 s)."""
+    unit = SerialRobotUnit("robot")
+    unit.setup({}, 0)
+    unit.start()
+    m = unit.model
+    assert m is not None
+    rng = np.random.default_rng(11)
+    turned = np.zeros(6)
+    for k in range(1500):
+        if k % 50 == 0:
+            tau = rng.uniform(-150.0, 150.0, 6) * np.array([1, 1, 1, 0.05, 0.05, 0.01])
+        unit.set_inputs({"tau": tau})
+        unit.do_step(k * MS, MS)
+        pose = unit.get_outputs()["roller_pose"]
+        assert pose[:3].tobytes() == m.mbs.GetSensorValues(m.roller_sensor_pos).tobytes(), k
+        turned = np.maximum(turned, np.abs(unit.get_outputs()["q"]))
+    assert np.all(turned > 0.05)
+
+
 def _parallel_expected(unit: ParallelRobotUnit, torques: np.ndarray) -> dict:
     """Every output of the 6-RSS plant at its current state, eagerly; dU_true by eq. 6.3."""
     model = unit.model
