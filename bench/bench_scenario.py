@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from floors import Replay, exudyn_floor_us, fmu_floor_us, master_floor_us
 
+from cosim.algorithms import native_runs
 from cosim.execution import Execution
 from cosim.observers.recorder import CsvRecorder
 from cosim.scenario.apply import plan_scenario
@@ -63,6 +64,7 @@ def timed_run(
                     return out
 
                 setattr(entry.unit, method, wrapped)
+        _instrument_kernel(totals)
     for name, entry in plan.system.units.items():
         if steps is not None:
             _log_steps(entry.unit, steps.setdefault(name, []))
@@ -79,6 +81,24 @@ def timed_run(
         execution.run()
         wall = time.perf_counter() - marks[0]
     return wall, totals
+
+
+def _instrument_kernel(totals: Counter) -> None:
+    """Time the native kernel's steps too (cosim.algorithms.native_runs): the FMU units it
+    steps make no Python set_inputs/do_step/get_outputs calls."""
+    step = native_runs.NativeRun.step
+    if getattr(step, "_timed", False):
+        return
+
+    def timed(run, t_ns):
+        t0 = time.perf_counter()
+        out = step(run, t_ns)
+        key = "+".join(s.name for s in run.slots) + " (native kernel)"
+        totals[key] += time.perf_counter() - t0
+        return out
+
+    timed._timed = True  # type: ignore[attr-defined]
+    native_runs.NativeRun.step = timed  # type: ignore[method-assign]
 
 
 def _log_steps(unit, log: Replay) -> None:

@@ -29,10 +29,16 @@ At the stop instant only feedthrough units due then step (their values AT the st
 without feedthrough never steps past the stop: when its period does not divide the run, its
 last step is shortened to end at the stop; a unit that declares `fixed_step` cannot, and such
 a run is refused before it starts (`check_stop`).
+
+FMU units with Float64 ports only, consecutive in the order at one period, are stepped by
+the native kernel (cosim.algorithms.native_runs, cosim.units.fmu_kernel): the same FMI calls
+on the same values, so the same results bit for bit, without the Python per call.
+`GaussSeidel(native=False)` (or AFP_COSIM_FMU_KERNEL=0) steps every unit from Python.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -40,13 +46,16 @@ from typing import Any
 
 import numpy as np
 
+from cosim.algorithms import native_runs
 from cosim.algorithms.base import Algorithm
 from cosim.algorithms.elements import Gathered, Selected
+from cosim.algorithms.native_runs import NativeRun
 from cosim.algorithms.ordering import step_order
 from cosim.errors import LinkError, RunStopped, UnitError
 from cosim.system import Connection, SystemStructure, UnitEntry
 from cosim.time import MAX_NS, format_ns, to_s
 from cosim.unit import EarlyStop, StopRequested
+from cosim.units import fmu_kernel
 
 # raised through as they are: a unit of a partition failed, the link to it, a stop request
 _PASS = (UnitError, LinkError, RunStopped)
@@ -89,10 +98,23 @@ class _Slot:
         return self.outputs[port] if self.name in known else None
 
 
+class _SharedSlot(_Slot):
+    """A slot whose outputs are views of the native kernel's buffers: reads (inputs of other
+    units, `value`) hand out copies; `reader` does not (its contract: valid until the next
+    step)."""
+
+    def read(self, port: str, t_ns: int, delayed: bool) -> np.ndarray:
+        return _Slot.read(self, port, t_ns, delayed).copy()
+
+
 class GaussSeidel(Algorithm):
     """The multi-rate Gauss-Seidel scheduler; owns the slots of the units it was given."""
 
-    def __init__(self) -> None:
+    def __init__(self, native: bool | None = None) -> None:
+        if native is None:
+            native = os.environ.get("AFP_COSIM_FMU_KERNEL", "1") != "0"
+        self.native = native
+        self._items: list[tuple[NativeRun | None, list[_Slot]]] = []
         self.system = SystemStructure()
         self._slots: dict[str, _Slot] = {}
         self._order: list[_Slot] = []
@@ -180,6 +202,13 @@ class GaussSeidel(Algorithm):
                 if slot.feedthrough == feedthrough:
                     self._guard(slot, self.start_ns, self._start, slot, self._known)
                     self._known.add(slot.name)
+        lib = fmu_kernel.load() if self.native else None
+        self._items = native_runs.plan(self._order, lib)
+        for run, slots in self._items:
+            if run is not None:
+                for slot in slots:
+                    slot.__class__ = _SharedSlot
+                run.attach()
 
     def _setup(self, slot: _Slot) -> None:
         entry = slot.entry
@@ -210,15 +239,47 @@ class GaussSeidel(Algorithm):
     def step(self, t_ns: int, final: bool = False) -> None:
         slot = None
         try:
-            for slot in self._order:
-                stopping = final or self.stop_request is not None
-                if slot.next_ns == t_ns and (not stopping or slot.feedthrough):
-                    self._step(slot, t_ns)
+            for run, slots in self._items:
+                first = 0
+                if run is not None and run.attached:
+                    if run.slots[0].next_ns != t_ns:
+                        continue  # not due: its units share one period
+                    if final or self.stop_request is not None or not run.fits(t_ns, self._stop):
+                        run.detach()  # an instant the Python path steps (native_runs)
+                    else:
+                        slot = slots[0]  # names a failure reading its inputs
+                        failed = run.step(t_ns)
+                        if failed is None:
+                            continue
+                        first, phase, status = failed
+                        slot = slots[first]
+                        self._kernel_failed(run, slot, first, phase, status, t_ns)
+                        first += 1
+                for slot in slots[first:]:
+                    stopping = final or self.stop_request is not None
+                    if slot.next_ns == t_ns and (not stopping or slot.feedthrough):
+                        self._step(slot, t_ns)
         except _PASS:
             raise
         except Exception as e:
             assert slot is not None
             raise UnitError(slot.name, to_s(t_ns), f"{type(e).__name__}: {e}") from e
+
+    def _kernel_failed(
+        self, run: NativeRun, slot: _Slot, k: int, phase: int, status: int, t: int
+    ) -> None:
+        """Finish unit k's step as the Python path would after that call (module docstring
+        of cosim.units.fmu_kernel): an error with the FMU's log, or a requested stop."""
+        if phase != fmu_kernel.STEP:
+            raise run.units[k].error(phase, status)
+        flags = run.kernel.step_flags(k)
+        dt = slot.period_ns
+        end = t + dt
+        try:
+            run.units[k].unit.kernel_stepped(status, flags, t, dt)
+        except StopRequested as request:
+            end = self._requested(slot, t, dt, request)
+        self._stepped(slot, t, end)
 
     def _step(self, slot: _Slot, t: int) -> None:
         unit = slot.entry.unit
@@ -231,18 +292,27 @@ class GaussSeidel(Algorithm):
         try:
             unit.do_step(t, dt)
         except StopRequested as request:
-            end = t + dt if request.at_ns is None else request.at_ns
-            if not t <= end <= t + dt:
-                raise UnitError(
-                    slot.name,
-                    to_s(t),
-                    f"asked to stop at {format_ns(end)}, outside its step "
-                    f"{format_ns(t)} .. {format_ns(t + dt)}",
-                ) from None
-            if self.stop_request is None:  # the first request at t names the stop
-                self.stop_request = EarlyStop(slot.name, t, request.reason, end)
+            end = self._requested(slot, t, dt, request)
+        self._stepped(slot, t, end)
+
+    def _requested(self, slot: _Slot, t: int, dt: int, request: StopRequested) -> int:
+        """The end of a step whose unit asked the run to stop (module docstring)."""
+        end = t + dt if request.at_ns is None else request.at_ns
+        if not t <= end <= t + dt:
+            raise UnitError(
+                slot.name,
+                to_s(t),
+                f"asked to stop at {format_ns(end)}, outside its step "
+                f"{format_ns(t)} .. {format_ns(t + dt)}",
+            ) from None
+        if self.stop_request is None:  # the first request at t names the stop
+            self.stop_request = EarlyStop(slot.name, t, request.reason, end)
+        return end
+
+    def _stepped(self, slot: _Slot, t: int, end: int) -> None:
+        """The outputs of the step from t to end, and the slot's bookkeeping."""
         slot.prev_outputs = slot.outputs
-        slot.outputs = unit.get_outputs()
+        slot.outputs = slot.entry.unit.get_outputs()
         slot.out_time = t if slot.feedthrough else end
         slot.state_time = end
         slot.steps += 1
@@ -252,7 +322,9 @@ class GaussSeidel(Algorithm):
         return self._slots[unit].read(port, t_ns, False)
 
     def reader(self, unit: str, port: str) -> Callable[[int], np.ndarray]:
-        return partial(self._slots[unit].read, port, delayed=False)
+        # the plain rule, also for a shared slot: a reader's value is valid until the next
+        # step (cosim.algorithms.base), the recorder copies it into its block at once
+        return partial(_Slot.read, self._slots[unit], port, delayed=False)
 
     def step_counts(self) -> dict[str, int]:
         return {n: s.steps for n, s in self._slots.items()}
@@ -276,9 +348,9 @@ class GaussSeidel(Algorithm):
         book = {
             n: (
                 s.next_ns,
-                dict(s.outputs),
+                {p: np.array(v) for p, v in s.outputs.items()},
                 (s.out_time, s.state_time),
-                dict(s.prev_outputs),
+                {p: np.array(v) for p, v in s.prev_outputs.items()},
                 s.steps,
             )
             for n, s in self._slots.items()
@@ -300,6 +372,10 @@ class GaussSeidel(Algorithm):
                 dict(prev),
                 steps,
             )
+        for run, _ in self._items:
+            if run is not None:
+                run.attached = False
+                run.attach()  # the restored values into the kernel's buffers
 
     @staticmethod
     def _guard(slot: _Slot, t: int, fn: Callable[..., None], *args: Any) -> None:

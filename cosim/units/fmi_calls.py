@@ -324,6 +324,14 @@ class FmiApi:
     def do_step(self, t: float, h: float) -> StepResult | None:
         raise NotImplementedError
 
+    def step_outcome(
+        self, status: int, t: float, h: float, flags: tuple[bool, bool, bool, float] | None = None
+    ) -> StepResult | None:
+        """What a doStep(t, h) that returned `status` means (do_step's result); FMI 3: with
+        `flags` (eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)
+        of a doStep made elsewhere (the native kernel); FmiCallError for a failure."""
+        raise NotImplementedError
+
     def get_state(self, state: c_void_p) -> c_void_p:
         self.call(f"{self.prefix}GetFMU{self._st}", byref(state))
         return state
@@ -428,7 +436,11 @@ class Fmi2Api(FmiApi):
         for by polling fmi2GetStatus(fmi2DoStepStatus), as 4.2.3 prescribes for that case.
         A Discard that is not a stop request is an error: this importer does not retry a
         step with a smaller size (FMI 2.0 2.1.3 allows treating it as fmi2Error)."""
-        status = self.function("fmi2DoStep")(self.c, t, h, 1)
+        return self.step_outcome(self.function("fmi2DoStep")(self.c, t, h, 1), t, h)
+
+    def step_outcome(
+        self, status: int, t: float, h: float, flags: tuple[bool, bool, bool, float] | None = None
+    ) -> StepResult | None:
         if status <= 1:
             return None
         if status == PENDING:
@@ -533,6 +545,14 @@ class Fmi3Api(FmiApi):
         with terminateSimulation is a stop request; without it an error (no smaller retry)."""
         ev, term, early, last = self._refs
         status = self.function("fmi3DoStep")(self.c, t, h, False, ev, term, early, last)
+        return self.step_outcome(status, t, h)
+
+    def step_outcome(
+        self, status: int, t: float, h: float, flags: tuple[bool, bool, bool, float] | None = None
+    ) -> StepResult | None:
+        if flags is not None:
+            self._event.value, self._terminate.value, self._early.value = flags[:3]
+            self._last.value = flags[3]
         if status > 1:
             if status == DISCARD and self._terminate.value:
                 return StepResult(True, self._last.value)
