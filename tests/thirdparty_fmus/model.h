@@ -59,4 +59,16 @@ enum { STEP_OK = 0, STEP_FAIL = 1, STEP_DISCARD = 2 };
 static inline void env_log(Env *env, int status, const char *category, const char *message) {
     if (env->log) env->log(env->inst, status, category, message);
 }
+
+/* The end of a step from t to `end` for a model that asks to end the simulation at t_end:
+ * end itself, or t_end (the step cut there, the request set and logged) once it is reached. */
+static inline double step_end_or_stop(Env *env, double end, double t_end, const char *message) {
+    if (end >= t_end - 1e-9) {
+        env->terminate = 1;
+        env->end_time = t_end;
+        env_log(env, 0, "logEvents", message);
+        return t_end;
+    }
+    return end;
+}
 #endif

@@ -12,13 +12,7 @@ static int model_instantiate(ModelData *m, Env *env) { (void)m, (void)env; retur
 static void model_calc(ModelData *m) { (void)m; }
 static int model_init(ModelData *m, Env *env) { (void)m, (void)env; return 0; }
 static int model_step(ModelData *m, double t, double h, Env *env) {
-    double end = t + h;
-    if (end >= m->t_end - 1e-9) {
-        end = m->t_end;
-        env->terminate = 1;
-        env->end_time = end;
-        env_log(env, 0, "logEvents", "ramp at t_end: requesting to terminate");
-    }
+    double end = step_end_or_stop(env, t + h, m->t_end, "ramp at t_end: requesting to terminate");
     m->level = end;
     return 0;
 }
